@@ -1,0 +1,18 @@
+# Example 2.3: high-order process e^{-2s}/(s + 1)^5 (2.42), controlled through a SOPDT
+# model (thesis identification: a1 = 0.2291, a2 = 0.8465, b1 = 0.2291, theta = 3.3,
+# from a closed-loop experiment whose data is not in the thesis; SPEC, Conventions).
+smcgen: 1
+name: ex2_3_high_order
+title: High-order process (thesis Example 2.3)
+time_unit: min
+transfer_function:
+  num: [1.0]
+  den: [1.0, 5.0, 10.0, 10.0, 5.0, 1.0]     # (s + 1)^5
+  theta: 2.0
+input_limits: [-1, 1]
+controller:
+  scheme: sopdt_smc
+  sliding: {Q: [[0.3, 0.0], [0.0, 1.2]]}    # c1 = 0.6, c2 = 1.2 (2.14)
+  alpha: 0.1
+  beta: 0.4
+  delta: 0.25

@@ -1,0 +1,191 @@
+"""Analysis stage: :class:`~smcgen.ir.ProcessModel` -> :class:`~smcgen.ir.Analysis`.
+
+For a state-space process (SPEC, Pipeline stage 2): Lie derivatives and the
+relative degrees ρ, κ, w (3.3); the matching class; the linearization, its
+poles, zeros and zero polynomial (4.8); the minimum-phase verdict; the normal
+form and zero dynamics (3.4)-(3.12); Ψ_j, Q̃_j and the zero assignment for a
+statically equivalent output (4.4)-(4.11) when the output is non-minimum phase;
+b_min (3.17); the refined steady state. For transfer functions and matrices:
+low-order parameters, equivalent delay, RGA, pairing and decouplers (ch. 2).
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import sympy as sp
+
+from smcgen.analysis.bounds import b_min as compute_b_min
+from smcgen.analysis.lie import first_nonvanishing, relative_degree
+from smcgen.analysis.linear import (adjugate_numerator, is_hurwitz, jacobian_at,
+                                    polynomial_roots, vector_at)
+from smcgen.analysis.normal_form import normal_form
+from smcgen.analysis.observer import observer_gains
+from smcgen.analysis.seom import DEFAULT_LAMBDA_S, seom
+from smcgen.analysis.tf import analyze_matrix, analyze_tf, optimal_sliding_coefficients
+from smcgen.errors import AnalysisError
+from smcgen.ir import Analysis, Linearization, ProcessKind, ProcessModel, freeze
+
+__all__ = ["analyze_model"]
+
+
+def _controller_section(model: ProcessModel, notes: list) -> dict | None:
+    if model.controller is None:
+        return None
+    from smcgen.ir import thaw
+    ctrl = thaw(model.controller)
+    sliding = ctrl.get("sliding") or {}
+    if "Q" in sliding:
+        try:
+            c1, c2 = optimal_sliding_coefficients(sliding["Q"])
+        except ValueError as exc:
+            raise AnalysisError(f"controller.sliding.Q: {exc}") from None
+        ctrl["sliding"] = {**sliding, "c": [c1, c2], "from": "optimal surface (2.14)"}
+    return ctrl
+
+
+def _dev_boxes(model: ProcessModel) -> dict:
+    ss = model.state_space
+    boxes = {}
+    for name, xs in zip(ss.states, ss.x):
+        op = ss.operating_point[name]
+        if name in model.region:
+            lo, hi = model.region[name]
+            boxes[xs] = (lo - op, hi - op)
+        else:
+            half = 0.1 * max(abs(op), 1.0)
+            boxes[xs] = (-half, half)
+    return boxes
+
+
+def _steady_state(model: ProcessModel, f, x, notes: list) -> dict | None:
+    ss = model.state_space
+    f_abs = [fi + r for fi, r in zip(f, ss.residual)]
+    try:
+        sol = sp.nsolve(f_abs, list(x), [0] * len(x), prec=30, verify=True)
+    except (ValueError, ZeroDivisionError, TypeError):
+        notes.append("the steady state could not be refined by Newton's method from the "
+                     "given operating point")
+        return None
+    return {name: float(ss.operating_point[name] + sol[i]) for i, name in enumerate(ss.states)}
+
+
+def _analyze_state_space(model: ProcessModel) -> Analysis:
+    ss = model.state_space
+    notes: list[str] = []
+    x = ss.x
+    nominal = model.nominal_values()
+    fixed = {model.symbols[k]: v for k, v in model.parameters.items()}
+    f = [sp.sympify(e).xreplace(nominal) for e in ss.f]
+    g = [sp.sympify(e).xreplace(nominal) for e in ss.g]
+    h = sp.sympify(ss.h).xreplace(nominal)
+    df = [sp.sympify(e).xreplace(fixed) for e in ss.df]
+    dg = [sp.sympify(e).xreplace(fixed) for e in ss.dg]
+    at_op = {xs: sp.Integer(0) for xs in x}
+    unc_boxes = {model.symbols[k]: (p.low, p.high) for k, p in model.uncertain.items()}
+    dev_boxes = _dev_boxes(model)
+    boxes = {**dev_boxes, **unc_boxes}
+
+    rd = relative_degree(h, f, g, x, boxes, at_op)
+    if rd.vanishing_at_op:
+        notes.append(f"L_g L_f^{rd.rho - 1} h is not identically zero but vanishes at the "
+                     "operating point: the relative degree is not defined there")
+    kappa = first_nonvanishing(rd.lf, df, x, boxes, f, "Δf") if ss.uncertainty_given else None
+    w = first_nonvanishing(rd.lf, dg, x, boxes, f, "Δg") if ss.uncertainty_given else None
+    matching = ("generalized" if (kappa is None or kappa >= rd.rho)
+                and (w is None or w >= rd.rho) else "unmatched")
+
+    A = jacobian_at(f, x, at_op)
+    B = vector_at(g, at_op)
+    C = jacobian_at([h], x, at_op)
+    P = adjugate_numerator(C, A, B)
+    if not np.any(P):
+        raise AnalysisError("the linearization has a zero transfer function (C Adj(sI-A) B = 0):"
+                            " the output does not respond to the input at the operating point")
+    An = np.array(A.tolist(), dtype=float)
+    poles = tuple(np.sort_complex(np.linalg.eigvals(An).astype(complex)))
+    zeros = tuple(polynomial_roots(P))
+    mp = is_hurwitz(zeros)
+    lin = Linearization(An, np.array(B.tolist(), float).ravel(),
+                        np.array(C.tolist(), float).ravel(), poles, zeros, tuple(P))
+
+    nf = None
+    try:
+        nf = normal_form(rd.lf, rd.rho, f, g, df, dg, x, ss.eta, at_op, boxes)
+    except AnalysisError as exc:
+        if mp or ss.eta is not None:
+            raise
+        notes.append(f"normal form of the (non-minimum-phase) output not computed: {exc}")
+    if nf is not None and len(nf.zd_eigenvalues) and len(zeros) == len(nf.zd_eigenvalues):
+        if not np.allclose(np.sort_complex(nf.zd_eigenvalues), np.sort_complex(zeros),
+                           rtol=1e-6, atol=1e-9):
+            notes.append("zero-dynamics eigenvalues differ from the linearization zeros")
+
+    ctrl = _controller_section(model, notes)
+    scheme = (ctrl or {}).get("scheme")
+    seom_res = None
+    if (not mp or scheme == "seom_smc") and len(x) >= 2:
+        settings = (ctrl or {}).get("seom") or {}
+        given = settings.get("zeros")
+        lam = float(settings.get("lambda_s", DEFAULT_LAMBDA_S))
+        bounds = (ctrl or {}).get("bounds")
+        bhat = bounds.get("b_min") if isinstance(bounds, dict) else None
+        bhat = float(bhat) if isinstance(bhat, (int, float)) else None
+        seom_res = seom(f, g, dg, x, A, B, lin.C, P, zeros, at_op, unc_boxes,
+                        None if given in (None, "auto") else given, lam, bhat)
+        if seom_res.note:
+            notes.append(seom_res.note)
+    bm = None
+    if ss.uncertainty_given and nf is not None:
+        region = dev_boxes if model.region else {}
+        bm = compute_b_min(nf.a, nf.da, x, region, unc_boxes, nominal)
+        if bm.value <= 0:
+            notes.append(f"b_min = 1 - sup|Δa/a| = {bm.value:.4g} <= 0 over the {bm.over}: the "
+                         "uncertainty in the input gain is too large for the sliding law (3.17)")
+    obs = None
+    obs_spec = (ctrl or {}).get("observer")
+    if obs_spec:
+        measured = obs_spec.get("measured")
+        if measured is None:
+            if len(model.measured) != 1:
+                raise AnalysisError("controller.observer: name the measured state "
+                                    "(observer.measured) or list exactly one under 'measured'")
+            measured = model.measured[0]
+        obs = observer_gains(ss.states, f, x, measured, obs_spec["poles"],
+                             obs_spec["switching_gain"])
+    steady = _steady_state(model, f, x, notes)
+    rec = "adaptive_smc" if mp else "seom_smc"
+    return Analysis(model=model, relative_degree=rd.rho, lg_at_op=rd.lg_at_op, kappa=kappa, w=w,
+                    matching=matching, lie=rd.lf, linearization=lin, minimum_phase=mp,
+                    normal_form=nf, seom=seom_res, b_min=bm, observer=obs,
+                    steady_state=None if steady is None else freeze(steady),
+                    controller=freeze(ctrl), recommended_scheme=rec, notes=tuple(notes))
+
+
+def analyze_model(model: ProcessModel) -> Analysis:
+    """Analyse a process model; see the module docstring for what is computed."""
+    an = _analyze_process(model)
+    if model.design_model is not None:
+        an = replace(an, design_model=analyze_tf(model.design_model))
+    return an
+
+
+def _analyze_process(model: ProcessModel) -> Analysis:
+    notes: list[str] = []
+    if model.kind is ProcessKind.STATE_SPACE:
+        return _analyze_state_space(model)
+    ctrl = _controller_section(model, notes)
+    if model.kind is ProcessKind.TRANSFER_FUNCTION:
+        tfa = analyze_tf(model.transfer[0][0])
+        rec = "fopdt_smc" if tfa.form == "fopdt" else "sopdt_smc"
+        if tfa.form == "rational":
+            notes.append("not a FOPDT/SOPDT model: identify one from its step response "
+                         "(identify: sopdt) before designing the ch. 2 controllers")
+        return Analysis(model=model, tf=tfa, controller=freeze(ctrl), recommended_scheme=rec,
+                        minimum_phase=tfa.minimum_phase, notes=tuple(notes))
+    try:
+        ma = analyze_matrix(model.transfer)
+    except ValueError as exc:
+        raise AnalysisError(str(exc)) from None
+    return Analysis(model=model, matrix=ma, controller=freeze(ctrl),
+                    recommended_scheme="decentralized_smc", notes=tuple(notes))

@@ -1,0 +1,58 @@
+"""Uncertainty bound b_min = 1 − sup |Δa/a|, eq. (3.17), over the uncertain box and region.
+
+The supremum is taken over the corners of the uncertain-parameter box and a
+deterministic sample of the operating region (``region:`` in the model file;
+without it, at the operating point only, which the report says). If a(x)
+changes sign in the region, the bound does not exist and b_min is −inf.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import product
+
+import numpy as np
+import sympy as sp
+
+__all__ = ["BMin", "b_min"]
+
+_SAMPLES = 4000
+
+
+@dataclass(frozen=True)
+class BMin:
+    value: float
+    over: str            # "operating point" | "region"
+    constant: bool       # Δa/a does not depend on the states
+
+
+def b_min(a, da, x, op_dev_box: dict, unc_boxes: dict, nominal: dict, seed: int = 0) -> BMin:
+    """1 − sup |Δa/a| (3.17); ``op_dev_box`` maps deviation states to (low, high)."""
+    a = sp.sympify(a).xreplace(nominal)
+    da = sp.sympify(da)
+    unc = sorted((da.free_symbols | a.free_symbols) - set(x), key=str)
+    da = da.xreplace({k: v for k, v in nominal.items() if k not in unc})
+    ratio = sp.simplify(da / a) if da != 0 else sp.Integer(0)
+    constant = not (ratio.free_symbols & set(x))
+    fa = sp.lambdify(list(x) + unc, a, "numpy")
+    fd = sp.lambdify(list(x) + unc, da, "numpy")
+    rng = np.random.default_rng(seed)
+    if op_dev_box:
+        cols = []
+        for xi in x:
+            lo, hi = op_dev_box.get(xi, (0.0, 0.0))
+            cols.append(np.concatenate([[0.0, lo, hi], rng.uniform(lo, hi, _SAMPLES)]))
+        states = np.array(cols)
+        over = "region"
+    else:
+        states = np.zeros((len(x), 1))
+        over = "operating point"
+    worst = 0.0
+    corners = list(product(*[unc_boxes.get(s, (float(nominal.get(s, 0)),) * 2) for s in unc]))
+    for corner in corners or [()]:
+        args = [states[i] for i in range(len(x))] + [np.full(states.shape[1], v) for v in corner]
+        av = np.broadcast_to(np.asarray(fa(*args), dtype=float), (states.shape[1],))
+        dv = np.broadcast_to(np.asarray(fd(*args), dtype=float), (states.shape[1],))
+        if np.any(av == 0) or (av.min() < 0 < av.max()):
+            return BMin(-np.inf, over, constant)
+        worst = max(worst, float(np.max(np.abs(dv / av))))
+    return BMin(1.0 - worst, over, constant)

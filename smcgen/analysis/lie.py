@@ -1,0 +1,93 @@
+"""Lie derivatives and relative degrees, eqs. (3.2)-(3.3).
+
+L_v φ(x) = ∂φ/∂x · v(x). The relative degree ρ = min{m : L_g L_f^{m-1} h ≠ 0}
+(3.3); κ and w are the same index for Δf and Δg. "≠ 0" is decided by
+:func:`smcgen.symbolic.vanishes` (symbolically zero after simplification);
+a derivative that is not identically zero but is zero at the operating point
+is reported, never taken as zero.
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import sympy as sp
+
+from smcgen.errors import AnalysisError
+from smcgen.symbolic import Undecidable, to_float, vanishes
+
+__all__ = ["lie_derivative", "RelativeDegree", "relative_degree", "first_nonvanishing"]
+
+
+def lie_derivative(phi: sp.Expr, field: Sequence[sp.Expr], x: Sequence[sp.Symbol]) -> sp.Expr:
+    """L_field φ = Σ_i ∂φ/∂x_i field_i, eq. (3.2).
+
+    Examples
+    --------
+    >>> x1, x2 = sp.symbols("x1 x2")
+    >>> lie_derivative(x1 * x2, [x2, -x1], [x1, x2])
+    -x1**2 + x2**2
+    """
+    return sp.Add(*[sp.diff(phi, xi) * fi for xi, fi in zip(x, field)])
+
+
+def _is_zero(expr, boxes, what: str) -> bool:
+    try:
+        return vanishes(expr, boxes)
+    except Undecidable:
+        raise AnalysisError(f"cannot decide whether {what} vanishes: it is zero at every test "
+                            "point but does not simplify to zero; rewrite the model in a "
+                            "simpler form (e.g. expand or cancel common factors)") from None
+
+
+@dataclass(frozen=True)
+class RelativeDegree:
+    """ρ with the chain L_f^k h (k = 0..ρ) and the first non-vanishing L_g L_f^{ρ-1} h."""
+
+    rho: int
+    lf: tuple               # L_f^k h, k = 0..ρ
+    lg: sp.Expr             # L_g L_f^{ρ-1} h
+    lg_at_op: float         # its value at the operating point
+    vanishing_at_op: bool   # not identically zero, but zero at the operating point
+
+
+def relative_degree(h, f, g, x, boxes, at_op: dict) -> RelativeDegree:
+    """Relative degree of y = h(x) for ẋ = f + g u, eq. (3.3).
+
+    Raises
+    ------
+    AnalysisError
+        If every L_g L_f^{m-1} h, m = 1..n, vanishes (the input never reaches the output).
+    """
+    n = len(x)
+    lf = [h]
+    for m in range(1, n + 1):
+        lg = lie_derivative(lf[-1], g, x)
+        if not _is_zero(lg, boxes, f"L_g L_f^{m - 1} h"):
+            value = to_float(lg.xreplace(at_op))
+            scale = max(1.0, max(abs(to_float(t.xreplace(at_op)))
+                                 for t in sp.Add.make_args(sp.expand(lg))))
+            lf.append(lie_derivative(lf[-1], f, x))
+            return RelativeDegree(m, tuple(lf), lg, value, abs(value) < 1e-12 * scale)
+        lf.append(lie_derivative(lf[-1], f, x))
+    raise AnalysisError(f"the input never reaches the output: L_g L_f^k h vanishes for "
+                        f"k = 0..{n - 1}; choose an output that the input affects")
+
+
+def first_nonvanishing(lf: Sequence[sp.Expr], field: Sequence[sp.Expr], x, boxes, f=None,
+                       name: str = "Δ") -> int | None:
+    """min{m : L_field L_f^{m-1} h ≠ 0} over m = 1..n, or None (κ, w of §6).
+
+    ``lf`` holds L_f^k h for k = 0.. at least ρ-1; it is extended with ``f`` as needed.
+    """
+    if all(_is_zero(c, boxes, f"{name} component") for c in field):
+        return None
+    chain = list(lf)
+    n = len(x)
+    for m in range(1, n + 1):
+        while len(chain) < m:
+            chain.append(lie_derivative(chain[-1], f, x))
+        if not _is_zero(lie_derivative(chain[m - 1], field, x), boxes,
+                        f"L_{name} L_f^{m - 1} h"):
+            return m
+    return None

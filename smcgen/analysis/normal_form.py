@@ -1,0 +1,161 @@
+"""Normal form (3.4)-(3.12) and zero dynamics of a minimum-phase candidate output.
+
+ξ = (h, L_f h, …, L_f^{ρ-1} h); η with L_g η = 0, either given in the model
+file (verified) or found automatically: for a constant g, rows of the null
+space of gᵀ (unit vectors first, so η is a state when possible, as the thesis
+chooses in (3.35) and (5.60)); for a state-dependent g, the states x_j with
+g_j ≡ 0. T = (ξ, η) must be a local diffeomorphism at 0. The zero dynamics
+η̇ = q(0, η) (3.10) are linearized as ∂q/∂η = ∇(L_f η)(0) · (∂T/∂x(0))⁻¹[:, ρ:],
+and written out symbolically when ξ = 0 can be solved for the other states.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+from smcgen.analysis.lie import lie_derivative
+from smcgen.errors import AnalysisError
+from smcgen.symbolic import Undecidable, vanishes
+
+__all__ = ["NormalFormResult", "normal_form"]
+
+_eta = sp.Symbol("eta", real=True)
+
+
+@dataclass(frozen=True)
+class NormalFormResult:
+    xi: tuple
+    eta: tuple
+    eta_source: str                  # "given" | "auto"
+    a: sp.Expr                       # L_g L_f^{ρ-1} h          (3.6)
+    b: sp.Expr                       # L_f^ρ h                  (3.8)
+    da: sp.Expr                      # L_Δg L_f^{ρ-1} h         (3.7)
+    db: sp.Expr                      # L_Δf L_f^{ρ-1} h         (3.9)
+    q: tuple                         # L_f η_i                  (3.10), in x
+    phi: tuple                       # (L_Δf η_i, L_Δg η_i): φ_i = first + second·u  (3.11)
+    zero_dynamics: tuple | None      # q(0, η) in the η symbols, when solvable
+    eta_symbols: tuple
+    zd_matrix: np.ndarray            # linearization of the zero dynamics
+    zd_eigenvalues: np.ndarray
+
+
+def _rank(rows: list) -> int:
+    if not rows:
+        return 0
+    return int(np.linalg.matrix_rank(np.array(rows, dtype=float), tol=1e-9))
+
+
+def _grad0(e, x, at_op):
+    return [float(sp.diff(e, xi).xreplace(at_op).evalf(30)) for xi in x]
+
+
+def _auto_eta(xi, g, x, at_op, boxes) -> list:
+    n, rho = len(x), len(xi)
+    need = n - rho
+    rows = [_grad0(e, x, at_op) for e in xi]
+    g_nom = [gi.xreplace(at_op) for gi in g]
+    candidates: list = []
+    if all(sp.sympify(gi).is_number for gi in g):
+        gv = sp.Matrix([[sp.nsimplify(gi) for gi in g_nom]])
+        for j in range(n):
+            if gv[j] == 0:
+                candidates.append(x[j])
+        for vec in gv.nullspace():
+            vec = vec / max(abs(v) for v in vec)
+            candidates.append(sp.Add(*[c * xj for c, xj in zip(vec, x)]))
+    else:
+        for j in range(n):
+            try:
+                if vanishes(g[j], boxes):
+                    candidates.append(x[j])
+            except Undecidable:
+                continue
+    chosen = []
+    for c in candidates:
+        if len(chosen) == need:
+            break
+        r = _grad0(c, x, at_op)
+        if _rank(rows + [r]) == len(rows) + 1:
+            rows.append(r)
+            chosen.append(c)
+    if len(chosen) < need:
+        raise AnalysisError(
+            f"no coordinates η with L_g η = 0 found automatically ({len(chosen)} of {need}); "
+            "give them in the model file as normal_form: {eta: [...]} (expressions of the "
+            "states with ∂η/∂x · g(x) = 0, independent of the output derivatives)")
+    return chosen
+
+
+def _symbolic_zero_dynamics(xi, eta, q, x):
+    """q(0, η) with η the new symbols, if η are states and ξ = 0 is solvable."""
+    if not all(e in x for e in eta):
+        return None, None
+    others = [xi_ for xi_ in x if xi_ not in eta]
+    eta_syms = tuple(sp.Symbol(f"eta{i + 1}" if len(eta) > 1 else "eta", real=True)
+                     for i in range(len(eta)))
+    eqs = list(xi)
+    if not others:
+        sol = {}
+    else:
+        try:
+            if not all(sp.Poly(e, *others).total_degree() <= 2 for e in eqs) or len(others) > 3:
+                return None, eta_syms
+        except sp.PolynomialError:
+            return None, eta_syms
+        subs_eta = dict(zip(eta, eta_syms))
+        sols = sp.solve([e.xreplace(subs_eta) for e in eqs], others, dict=True)
+        at_zero = {s: 0 for s in eta_syms}
+        good = [s for s in sols if all(abs(complex(v.xreplace(at_zero).evalf())) < 1e-12
+                                       for v in s.values())]
+        if len(good) != 1:
+            return None, eta_syms
+        sol = good[0]
+    subs = {**dict(zip(eta, eta_syms)), **sol}
+    zd = tuple(sp.simplify(qi.xreplace(subs)) for qi in q)
+    return zd, eta_syms
+
+
+def normal_form(lf, rho, f, g, df, dg, x, eta_given, at_op, boxes) -> NormalFormResult:
+    """Normal form quantities (3.4)-(3.11) and the zero dynamics; see module docstring."""
+    n = len(x)
+    xi = tuple(lf[:rho])
+    if eta_given is not None:
+        if len(eta_given) != n - rho:
+            raise AnalysisError(f"normal_form.eta has {len(eta_given)} entries; with n = {n} "
+                                f"and relative degree {rho} it needs {n - rho}")
+        for i, e in enumerate(eta_given):
+            lg = lie_derivative(e, g, x)
+            try:
+                ok = vanishes(lg, boxes)
+            except Undecidable:
+                ok = False
+            if not ok:
+                raise AnalysisError(f"normal_form.eta[{i}] = {e} does not satisfy L_g η = 0 "
+                                    f"(L_g η = {sp.simplify(lg)}); choose "
+                                    "η with ∂η/∂x · g(x) = 0")
+        eta, source = tuple(eta_given), "given"
+    else:
+        eta, source = tuple(_auto_eta(xi, g, x, at_op, boxes)), "auto"
+    J = np.array([_grad0(e, x, at_op) for e in xi + eta], dtype=float)
+    if np.linalg.matrix_rank(J, tol=1e-9) < n:
+        raise AnalysisError("T(x) = (ξ, η) is not a local diffeomorphism at the operating "
+                            "point (its Jacobian is singular); choose other η")
+    a = lie_derivative(lf[rho - 1], g, x)
+    b = lf[rho]
+    da = lie_derivative(lf[rho - 1], dg, x)
+    db = lie_derivative(lf[rho - 1], df, x)
+    q = tuple(lie_derivative(e, f, x) for e in eta)
+    phi = tuple((lie_derivative(e, df, x), lie_derivative(e, dg, x)) for e in eta)
+    Jinv = np.linalg.inv(J)
+    if n > rho:
+        dq = np.array([_grad0(qi, x, at_op) for qi in q], dtype=float)
+        zd_matrix = dq @ Jinv[:, rho:]
+        eig = np.sort_complex(np.linalg.eigvals(zd_matrix).astype(complex))
+    else:
+        zd_matrix = np.zeros((0, 0))
+        eig = np.array([], dtype=complex)
+    zd, eta_syms = (None, ()) if n == rho else _symbolic_zero_dynamics(xi, eta, q, x)
+    return NormalFormResult(xi, eta, source, a, b, da, db, q, phi, zd,
+                            tuple(eta_syms or ()), zd_matrix, eig)

@@ -1,0 +1,265 @@
+"""Render an :class:`~smcgen.ir.Analysis` for people (text) and programs (JSON, model-format §6).
+
+In: an Analysis. Out: a JSON-ready dict (numbers as numbers, polynomials as
+coefficient lists highest power first, complex values as [re, im]) or a
+plain-text report that says what the process is and what it means for the
+choice of scheme.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from smcgen.ir import Analysis, ProcessKind, thaw
+
+__all__ = ["analysis_json", "analysis_text"]
+
+
+def _c(z) -> list:
+    z = complex(z)
+    return [float(z.real), float(z.imag)]
+
+
+def _num(v):
+    if v is None:
+        return None
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _tf_json(t) -> dict:
+    out = {"form": t.form, "num": list(t.num), "den": list(t.den), "theta": t.theta,
+           "gain": t.gain, "poles": [_c(p) for p in t.poles], "zeros": [_c(z) for z in t.zeros],
+           "minimum_phase": t.minimum_phase,
+           "parameters": {k: float(v) for k, v in t.parameters.items()}}
+    if t.equivalent is not None:
+        out["equivalent_sopdt"] = {k: float(v) for k, v in t.equivalent.items()}
+    return out
+
+
+def analysis_json(an: Analysis) -> dict:
+    """The object printed by ``smcgen analyze --json`` (model-format.md §6)."""
+    m = an.model
+    out: dict = {"name": m.name, "title": m.title, "process": m.kind.value,
+                 "time_unit": m.time_unit}
+    if m.kind is ProcessKind.STATE_SPACE:
+        ss = m.state_space
+        lin = an.linearization
+        out.update({
+            "states": list(ss.states),
+            "input": ss.input,
+            "operating_point": {k: float(v) for k, v in ss.operating_point.items()},
+            "equilibrium_residuals": {s: float(r) for s, r in zip(ss.states, ss.residual)},
+            "steady_state": None if an.steady_state is None else dict(an.steady_state),
+            "relative_degree": an.relative_degree,
+            "relative_degree_at_operating_point": abs(an.lg_at_op) > 0,
+            "uncertainty_relative_degrees": {"kappa": an.kappa, "w": an.w},
+            "matching": an.matching,
+            "linearization": {"A": lin.A.tolist(), "B": lin.B.tolist(), "C": lin.C.tolist(),
+                              "poles": [_c(p) for p in lin.poles],
+                              "zeros": [_c(z) for z in lin.zeros]},
+            "zero_polynomial": [float(c) for c in np.trim_zeros(np.array(lin.zero_polynomial),
+                                                                   "f")],
+            "minimum_phase": an.minimum_phase,
+            "delay": m.delay,
+            "input_limits": None if m.input_limits is None else list(m.input_limits),
+            "measured": list(m.measured),
+        })
+        nf = an.normal_form
+        if nf is not None:
+            out["normal_form"] = {"xi": [str(e) for e in nf.xi], "eta": [str(e) for e in nf.eta],
+                                  "eta_source": nf.eta_source}
+            zd = {"eigenvalues": [_c(e) for e in nf.zd_eigenvalues],
+                  "stable": bool(all(np.real(e) < 0 for e in nf.zd_eigenvalues))}
+            if nf.zero_dynamics is not None:
+                zd["equations"] = [f"d{s}/dt = {q}" for s, q in zip(nf.eta_symbols,
+                                                                     nf.zero_dynamics)]
+            out["zero_dynamics"] = zd
+        if an.b_min is not None:
+            out["bounds"] = {"b_min": _num(an.b_min.value), "over": an.b_min.over}
+        se = an.seom
+        if se is not None:
+            out["seom"] = {
+                "psi_zero_polynomials": [[float(c) for c in q] for q in se.psi_zero_polynomials],
+                "epsilon": None if se.epsilon is None else list(se.epsilon),
+                "desired_zeros": (None if se.desired_zeros is None
+                                  else [_c(z) for z in se.desired_zeros]),
+                "lambda_s": se.lambda_s,
+                "Lg_h": se.lgh, "Lg_he": se.lghe,
+                "singular_time": _num(se.singular_time),
+                "margin_lost_time": _num(se.margin_lost_time),
+                "b_min_hat": se.b_min_hat,
+                "b_min_hat_lost_time": _num(se.b_min_hat_lost_time),
+            }
+        if an.observer is not None:
+            ob = an.observer
+            out["observer"] = {"measured": ob.measured, "poles": [_c(p) for p in ob.poles],
+                               "gains": dict(ob.gains)}
+    elif m.kind is ProcessKind.TRANSFER_FUNCTION:
+        out["transfer_function"] = _tf_json(an.tf)
+        out["minimum_phase"] = an.minimum_phase
+    else:
+        ma = an.matrix
+        out["transfer_matrix"] = {
+            "elements": [[_tf_json(e) for e in row] for row in ma.elements],
+            "gains": ma.gains.tolist(), "rga": ma.rga.tolist(),
+            "pairing": [int(p) + 1 for p in ma.pairing],
+            "decouplers": ma.decouplers.tolist(),
+        }
+    if an.design_model is not None:
+        out["design_model"] = _tf_json(an.design_model)
+    out["recommended_scheme"] = an.recommended_scheme
+    if an.controller is not None:
+        ctrl = thaw(an.controller)
+        out["controller"] = {"scheme": ctrl.pop("scheme"), "settings": ctrl}
+    out["notes"] = list(an.notes)
+    return out
+
+
+def _fmt_c(z) -> str:
+    z = complex(z)
+    if abs(z.imag) < 1e-12 * max(1.0, abs(z.real)):
+        return f"{z.real:.6g}"
+    return f"{z.real:.6g}{'+' if z.imag >= 0 else '-'}{abs(z.imag):.6g}i"
+
+
+def _poly(coeffs) -> str:
+    c = list(np.trim_zeros(np.array(coeffs, float), "f"))
+    n = len(c) - 1
+    terms = []
+    for i, a in enumerate(c):
+        p = n - i
+        if a == 0:
+            continue
+        s = "s" if p == 1 else (f"s^{p}" if p > 1 else "")
+        terms.append(f"{a:+.6g}{'·' + s if s else ''}")
+    return " ".join(terms).lstrip("+") or "0"
+
+
+def analysis_text(an: Analysis) -> str:
+    """A readable report: what the process is and what that means for the scheme."""
+    m = an.model
+    L = [f"{m.title}  ({m.name}, {m.source})", ""]
+    if m.kind is ProcessKind.STATE_SPACE:
+        ss = m.state_space
+        lin = an.linearization
+        op = ", ".join(f"{k} = {v:g}" for k, v in ss.operating_point.items())
+        L.append(f"Process: nonlinear, {len(ss.states)} states ({', '.join(ss.states)}), "
+                 f"input {ss.input}, time in {m.time_unit}")
+        L.append(f"  operating point: {op}")
+        if an.steady_state:
+            st = ", ".join(f"{k} = {v:.6g}" for k, v in an.steady_state.items())
+            L.append(f"  refined steady state at the operating input: {st}")
+        L.append(f"  input delay θ = {m.delay:g} {m.time_unit}; measured: {', '.join(m.measured)}")
+        L.append("")
+        L.append(f"Relative degree ρ = {an.relative_degree} (3.3)"
+                 + ("" if abs(an.lg_at_op) > 0 else "  — but L_g L_f^{ρ-1} h = 0 at the "
+                    "operating point"))
+        k = "-" if an.kappa is None else an.kappa
+        w = "-" if an.w is None else an.w
+        if not ss.uncertainty_given:
+            L.append("Uncertainty: none given (add 'uncertainty:' for Δf, Δg)")
+        else:
+            L.append(f"Uncertainty: κ = {k}, w = {w}; matching: {an.matching}"
+                     + (" (κ ≥ ρ and w ≥ ρ: the uncertainty enters no earlier than the input)"
+                        if an.matching == "generalized" else
+                        " (the uncertainty reaches the output before the input does)"))
+        L.append("")
+        L.append("Linearization at the operating point (deviation model):")
+        L.append(f"  poles: {', '.join(_fmt_c(p) for p in lin.poles)}")
+        L.append(f"  zeros: {', '.join(_fmt_c(z) for z in lin.zeros) or 'none'}")
+        L.append(f"  zero polynomial P̃(s) = {_poly(lin.zero_polynomial)}  (4.8)")
+        nf = an.normal_form
+        if nf is not None:
+            L.append("")
+            L.append(f"Normal form: ξ = ({', '.join(str(e) for e in nf.xi)}), "
+                     f"η = ({', '.join(str(e) for e in nf.eta)}) [{nf.eta_source}]")
+            if nf.zero_dynamics is not None:
+                for s, q in zip(nf.eta_symbols, nf.zero_dynamics):
+                    L.append(f"  zero dynamics: d{s}/dt = {q}")
+            if len(nf.zd_eigenvalues):
+                stable = all(np.real(e) < 0 for e in nf.zd_eigenvalues)
+                L.append(f"  zero-dynamics eigenvalues: "
+                         f"{', '.join(_fmt_c(e) for e in nf.zd_eigenvalues)} -> "
+                         f"{'stable' if stable else 'NOT stable'}")
+        if an.b_min is not None:
+            L.append(f"  b_min = 1 - sup|Δa/a| = {an.b_min.value:.4g} over the {an.b_min.over} "
+                     "(3.17)")
+        L.append("")
+        if an.minimum_phase:
+            L.append("Verdict: MINIMUM PHASE. The zero dynamics are stable, so input-output "
+                     "linearization is internally stable: the ch. 3 scheme adaptive_smc "
+                     "(predictor + adaptive sliding mode) applies directly.")
+        else:
+            L.append("Verdict: NON-MINIMUM PHASE (zeros in the right half-plane). Inverting "
+                     "this output would destabilize the internal dynamics: use seom_smc, "
+                     "which controls a statically equivalent output y_s (ch. 4).")
+        se = an.seom
+        if se is not None:
+            L.append("")
+            L.append("Statically equivalent output (4.4)-(4.11):")
+            for j, q in enumerate(se.psi_zero_polynomials, start=1):
+                L.append(f"  Q̃{j}(s) = {_poly(q)}")
+            if se.epsilon is not None:
+                L.append(f"  desired zeros {', '.join(_fmt_c(z) for z in se.desired_zeros)} -> "
+                         f"ε = ({', '.join(f'{e:.5g}' for e in se.epsilon)})")
+                L.append(f"  L_g h(0) = {se.lgh:.4g}, L_g h_e(0) = {se.lghe:.4g}; "
+                         f"λ_s = {se.lambda_s:g}")
+            if se.singular_time is not None:
+                L.append(f"  WARNING: L_g h_s(0, t) vanishes at the singular time "
+                         f"t* = {se.singular_time:.4g} {m.time_unit}")
+            if se.margin_lost_time is not None:
+                L.append(f"  b_min(t) = 1 - sup|Δa/a| of y_s reaches 0 at "
+                         f"t = {se.margin_lost_time:.4g} {m.time_unit}: keep scenario horizons "
+                         "below it")
+            if se.b_min_hat_lost_time is not None:
+                L.append(f"  b_min(t) falls below the controller's b̂_min = {se.b_min_hat:g} at "
+                         f"t = {se.b_min_hat_lost_time:.4g} {m.time_unit}")
+        if an.observer is not None:
+            ob = an.observer
+            L.append("")
+            L.append(f"Sliding observer (measured {ob.measured}, poles "
+                     f"{', '.join(_fmt_c(p) for p in ob.poles)}): gains "
+                     + ", ".join(f"{k} {v:.5g}" for k, v in ob.gains.items()))
+    elif m.kind is ProcessKind.TRANSFER_FUNCTION:
+        t = an.tf
+        L.append(f"Process: transfer function ({t.form}), gain {t.gain:.6g}, delay "
+                 f"{t.theta:g} {m.time_unit}")
+        L.append(f"  poles: {', '.join(_fmt_c(p) for p in t.poles) or 'none'}")
+        L.append(f"  zeros: {', '.join(_fmt_c(z) for z in t.zeros) or 'none'}")
+        L.append("  parameters: " + ", ".join(f"{k} = {v:.6g}" for k, v in t.parameters.items()))
+        if t.equivalent is not None:
+            e = t.equivalent
+            L.append(f"  non-minimum-phase zero replaced by an equivalent delay (2.21)-(2.22): "
+                     f"{e['b1']:g} e^(-{e['theta']:.5g}s)/(s² + {e['a2']:g}s + {e['a1']:g})")
+    else:
+        ma = an.matrix
+        n = len(ma.gains)
+        L.append(f"Process: {n}x{n} transfer matrix")
+        L.append(f"  static gains K = {np.round(ma.gains, 6).tolist()}")
+        L.append(f"  RGA Λ = K∘(K⁻¹)ᵀ = {np.round(ma.rga, 4).tolist()}")
+        L.append("  suggested pairing: " + ", ".join(f"y{i + 1}-u{p + 1}"
+                                                      for i, p in enumerate(ma.pairing)))
+        L.append(f"  static decouplers D_ij = -K_ij/K_ii: {np.round(ma.decouplers, 4).tolist()}")
+    if an.design_model is not None:
+        t = an.design_model
+        L.append("")
+        L.append(f"Design model for the ch. 2 schemes ({t.form}): "
+                 + ", ".join(f"{k} = {v:.6g}" for k, v in t.parameters.items()))
+        if t.equivalent is not None:
+            e = t.equivalent
+            L.append(f"  non-minimum-phase zero replaced by an equivalent delay (2.21)-(2.22): "
+                     f"{e['b1']:g} e^(-{e['theta']:.5g}s)/(s² + {e['a2']:g}s + {e['a1']:g})")
+    if an.controller is not None:
+        L.append("")
+        c = thaw(an.controller)
+        L.append(f"Controller: {c.get('scheme')}")
+        sl = c.get("sliding") or {}
+        if "Q" in sl:
+            L.append(f"  optimal sliding surface from Q: c = ({sl['c'][0]:.4g}, {sl['c'][1]:.4g})"
+                     " (2.14)")
+    L.append(f"Recommended scheme: {an.recommended_scheme}")
+    for note in an.notes:
+        L.append(f"Note: {note}")
+    return "\n".join(L) + "\n"

@@ -1,0 +1,197 @@
+"""Frozen data objects passed between the pipeline stages; no stage logic lives here.
+
+``ProcessModel`` (model stage) -> ``Analysis`` (analysis stage) -> later stages.
+Every object is immutable: a stage never mutates its input, it returns a new
+object. Mappings are read-only views.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+from types import MappingProxyType
+from typing import Any, Mapping
+
+import sympy as sp
+
+__all__ = [
+    "ProcessKind", "TFForm", "UncertainParameter", "TransferFunction", "StateSpace",
+    "ProcessModel", "StepResponse", "freeze",
+]
+
+
+def freeze(obj: Any) -> Any:
+    """Recursively turn dicts into read-only mappings and lists into tuples."""
+    if isinstance(obj, Mapping):
+        return MappingProxyType({k: freeze(v) for k, v in obj.items()})
+    if isinstance(obj, (list, tuple)):
+        return tuple(freeze(v) for v in obj)
+    return obj
+
+
+def thaw(obj: Any) -> Any:
+    """Inverse of :func:`freeze`: plain dicts and lists (for JSON output)."""
+    if isinstance(obj, Mapping):
+        return {k: thaw(v) for k, v in obj.items()}
+    if isinstance(obj, tuple):
+        return [thaw(v) for v in obj]
+    return obj
+
+
+class ProcessKind(Enum):
+    STATE_SPACE = "state_space"
+    TRANSFER_FUNCTION = "transfer_function"
+    TRANSFER_MATRIX = "transfer_matrix"
+
+
+class TFForm(Enum):
+    FOPDT = "fopdt"            # K e^{-θs}/(τs + 1)                       (2.23)
+    SOPDT = "sopdt"            # K e^{-θs}/(τ²s² + 2ζτs + 1)              (2.1)
+    SOPDT_ZERO = "sopdt_zero"  # (-b2 s + b1) e^{-θs}/(s² + a2 s + a1)    (2.20)
+    RATIONAL = "rational"      # num(s)/den(s) e^{-θs}
+
+
+@dataclass(frozen=True)
+class UncertainParameter:
+    """A parameter known only within a design range."""
+
+    name: str
+    nominal: float
+    low: float
+    high: float
+
+
+@dataclass(frozen=True)
+class TransferFunction:
+    """One SISO element ``num(s)/den(s) e^{-θ s}``; coefficients highest power first."""
+
+    form: TFForm
+    num: tuple
+    den: tuple
+    theta: float
+    params: Mapping = field(default_factory=lambda: MappingProxyType({}))
+
+
+@dataclass(frozen=True)
+class StateSpace:
+    """Nonlinear affine process in deviation variables, eq. (3.1).
+
+    ``f, g`` are the nominal vector fields, ``df, dg`` the uncertainty terms
+    Δf, Δg (they may contain the symbols of uncertain parameters), ``h`` the
+    output; all are expressions of the deviation states ``x`` (SymPy symbols
+    named like the states) and of parameter symbols. f(0) = 0 and h(0) = 0 at
+    nominal parameters hold exactly: the operating-point residual
+    ``residual`` (the exact constant F(X_op, U_op)) has been subtracted, as the
+    thesis does in its deviation models (4.45).
+    """
+
+    states: tuple
+    input: str
+    x: tuple
+    u: sp.Symbol
+    operating_point: Mapping       # absolute values of states and input, floats
+    f: tuple
+    g: tuple
+    df: tuple
+    dg: tuple
+    h: sp.Expr
+    residual: tuple                # exact constants F_i(X_op, U_op)
+    residual_relative: tuple       # |F_i| / largest term of F_i, floats
+    eta: tuple | None              # user-given η (deviation), or None
+    uncertainty_given: bool
+
+
+@dataclass(frozen=True)
+class StepResponse:
+    """Step-response data (model-format.md §5): time, inputs and outputs."""
+
+    source: str
+    t: tuple
+    u: Mapping                     # column name -> tuple of floats
+    y: Mapping
+
+
+@dataclass(frozen=True)
+class ProcessModel:
+    """A validated model file, the output of the model stage."""
+
+    name: str
+    title: str
+    time_unit: str
+    source: str
+    kind: ProcessKind
+    parameters: Mapping            # name -> exact SymPy number (nominal)
+    symbols: Mapping               # parameter / uncertain name -> SymPy symbol
+    uncertain: Mapping             # name -> UncertainParameter
+    state_space: StateSpace | None
+    transfer: tuple | None         # rows of TransferFunction (1x1 for a SISO process)
+    delay: float
+    input_limits: tuple | None     # (low, high) of the deviation input
+    measured: tuple
+    region: Mapping                # state -> (low, high) absolute, for bounds
+    controller: Mapping | None     # validated controller section, read-only
+    scenarios: Mapping             # validated scenario sections, read-only
+    identify: str | None
+    design_model: TransferFunction | None  # low-order model for the ch. 2 schemes, if given
+    lines: Mapping                 # dotted key path -> line number, for messages
+
+    def nominal_values(self) -> dict:
+        """Parameter symbol -> nominal exact value, uncertain ones included."""
+        out = {self.symbols[k]: v for k, v in self.parameters.items()}
+        for k, p in self.uncertain.items():
+            out[self.symbols[k]] = sp.nsimplify(p.nominal, rational=True)
+        return out
+
+    def where(self, path: str) -> str:
+        """``file:line`` of a key path, for error context."""
+        line = self.lines.get(path)
+        return f"{self.source}:{line}" if line else self.source
+
+    def analyze(self):
+        """Run the analysis stage; see :func:`smcgen.pipeline.analyze`."""
+        from smcgen.pipeline import analyze
+        return analyze(self)
+
+
+@dataclass(frozen=True)
+class Linearization:
+    """A, B, C of the deviation model at the operating point and its poles/zeros (4.8)."""
+
+    A: Any                # numpy (n, n)
+    B: Any                # numpy (n,)
+    C: Any                # numpy (n,)
+    poles: tuple
+    zeros: tuple
+    zero_polynomial: tuple  # P̃(s) = C Adj(sI − A) B, highest power first (length n)
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """The output of the analysis stage (SPEC, Pipeline stage 2).
+
+    For state-space processes the fields from ``relative_degree`` to
+    ``steady_state`` are set; ``normal_form`` is None when the output is
+    non-minimum phase and no η could be found; ``seom`` is set when the output
+    is non-minimum phase or the scheme is ``seom_smc``. For transfer-function
+    processes ``tf`` (SISO) or ``matrix`` (n×n) is set instead.
+    """
+
+    model: ProcessModel
+    relative_degree: int | None = None
+    lg_at_op: float | None = None
+    kappa: int | None = None
+    w: int | None = None
+    matching: str | None = None
+    lie: tuple = ()                  # L_f^k h, k = 0..ρ (nominal parameters)
+    linearization: Linearization | None = None
+    minimum_phase: bool | None = None
+    normal_form: Any = None          # analysis.normal_form.NormalFormResult
+    seom: Any = None                 # analysis.seom.SeomResult
+    b_min: Any = None                # analysis.bounds.BMin
+    observer: Any = None             # analysis.observer.ObserverGains
+    steady_state: Mapping | None = None
+    tf: Any = None                   # analysis.tf.TFAnalysis
+    matrix: Any = None               # analysis.tf.MatrixAnalysis
+    design_model: Any = None         # analysis.tf.TFAnalysis of model.design_model
+    controller: Mapping | None = None  # the controller section with derived values
+    recommended_scheme: str | None = None
+    notes: tuple = ()

@@ -1,0 +1,299 @@
+"""Restricted expression parser: model-file text -> SymPy expression, never evaluated.
+
+The grammar is that of model-format.md §1: numbers, declared names,
+``+ - * / **``, parentheses and the functions exp, log, sqrt, sin, cos, tan,
+tanh, abs, sign, min, max. The text is checked character by character, parsed
+by Python's :mod:`ast` (a parser, not an evaluator), and every node is checked
+against a whitelist while the SymPy object is built directly from it. Nothing
+ever passes through ``eval``, ``sympify`` or ``parse_expr``.
+
+Numbers become exact SymPy rationals (``0.072`` is ``9/125``), so that
+"symbolically zero" in the analysis means exactly zero. Constant
+sub-expressions are also evaluated in floating point to reject singular ones
+(``1/0``, ``log(0)``, ``sqrt(-1)``) and ones too large for a double
+(``9**9**9**9``) before SymPy is asked to build them.
+"""
+from __future__ import annotations
+
+import ast
+import math
+from collections.abc import Mapping
+
+import sympy as sp
+
+__all__ = [
+    "ExprError",
+    "parse_expr",
+    "FUNCTIONS",
+    "MAX_EXPR_CHARS",
+    "MAX_NESTING",
+    "MAX_EXPONENT",
+]
+
+#: Longest accepted expression; the longest thesis equation is under 400 characters.
+MAX_EXPR_CHARS = 4000
+#: Deepest accepted nesting of parentheses and of the syntax tree.
+MAX_NESTING = 50
+#: Largest |exponent| of a constant power; larger ones are almost surely typos.
+MAX_EXPONENT = 100
+#: Largest magnitude of a constant (sub-)expression: it must fit a double.
+MAX_CONSTANT = 1e300
+
+_ALLOWED_CHARS = frozenset(
+    "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.+-*/(), \t\n"
+)
+
+
+def _real_log(v: float) -> float:
+    if v <= 0:
+        raise ValueError("log of a non-positive number")
+    return math.log(v)
+
+
+def _real_sqrt(v: float) -> float:
+    if v < 0:
+        raise ValueError("square root of a negative number")
+    return math.sqrt(v)
+
+
+def _sign(v: float) -> float:
+    return float((v > 0) - (v < 0))
+
+
+# name -> (SymPy constructor, float evaluator, min args, max args)
+FUNCTIONS: dict = {
+    "exp": (sp.exp, math.exp, 1, 1),
+    "log": (sp.log, _real_log, 1, 1),
+    "sqrt": (sp.sqrt, _real_sqrt, 1, 1),
+    "sin": (sp.sin, math.sin, 1, 1),
+    "cos": (sp.cos, math.cos, 1, 1),
+    "tan": (sp.tan, math.tan, 1, 1),
+    "tanh": (sp.tanh, math.tanh, 1, 1),
+    "abs": (sp.Abs, abs, 1, 1),
+    "sign": (sp.sign, _sign, 1, 1),
+    "min": (sp.Min, min, 2, 16),
+    "max": (sp.Max, max, 2, 16),
+}
+
+_GRAMMAR = ("use numbers, declared names, + - * / **, parentheses and the functions "
+            + ", ".join(FUNCTIONS))
+
+_NODE_WORDS = {
+    ast.Attribute: "attribute access ('.')",
+    ast.Subscript: "subscripts ('[]')",
+    ast.Lambda: "lambda",
+    ast.Compare: "comparisons",
+    ast.BoolOp: "'and'/'or'",
+    ast.IfExp: "'if' expressions",
+    ast.List: "lists",
+    ast.Tuple: "tuples",
+    ast.Dict: "dicts",
+    ast.Set: "sets",
+    ast.JoinedStr: "strings",
+    ast.Starred: "'*' unpacking",
+}
+
+
+class ExprError(ValueError):
+    """Invalid expression; ``offset`` is the 0-based character position of the problem."""
+
+    def __init__(self, message: str, offset: int = 0):
+        super().__init__(message)
+        self.message = message
+        self.offset = offset
+
+
+def _prescan(text: str) -> None:
+    if len(text) > MAX_EXPR_CHARS:
+        raise ExprError(f"expression is {len(text)} characters long, over the "
+                        f"{MAX_EXPR_CHARS}-character limit; split it with 'let:' helpers", 0)
+    if not text.strip():
+        raise ExprError("empty expression; write a number or a formula", 0)
+    depth = 0
+    for i, ch in enumerate(text):
+        if ch not in _ALLOWED_CHARS:
+            if ch == "\x00":
+                what = "NUL byte"
+            elif ord(ch) > 127:
+                what = f"non-ASCII character {ch!r} (U+{ord(ch):04X})"
+            else:
+                what = f"character {ch!r}"
+            raise ExprError(f"{what} is not allowed in an expression; {_GRAMMAR}", i)
+        if ch == "(":
+            depth += 1
+            if depth > MAX_NESTING:
+                raise ExprError(f"parentheses nested deeper than {MAX_NESTING} levels; "
+                                "simplify the expression or use 'let:' helpers", i)
+        elif ch == ")":
+            depth -= 1
+    if "__" in text:
+        i = text.index("__")
+        raise ExprError("names with '__' are not allowed; " + _GRAMMAR, i)
+
+
+class _Builder:
+    def __init__(self, text: str, names: Mapping[str, sp.Expr]):
+        self.text = text
+        self.names = names
+        self.line_starts = [0]
+        for i, ch in enumerate(text):
+            if ch == "\n":
+                self.line_starts.append(i + 1)
+
+    def offset(self, node: ast.AST) -> int:
+        line = getattr(node, "lineno", 1)
+        col = getattr(node, "col_offset", 0)
+        return self.line_starts[min(line, len(self.line_starts)) - 1] + col
+
+    def fail(self, node: ast.AST, msg: str) -> ExprError:
+        return ExprError(msg, self.offset(node))
+
+    def check_const(self, node: ast.AST, value: float, what: str) -> float:
+        if not math.isfinite(value) or abs(value) > MAX_CONSTANT:
+            raise self.fail(node, f"constant {what} is not a finite number of double size; "
+                                  "check the formula")
+        return value
+
+    def build(self, node: ast.AST, depth: int = 0):
+        """Return (SymPy expression, float value if constant else None)."""
+        if depth > MAX_NESTING:
+            raise self.fail(node, f"expression nested deeper than {MAX_NESTING} levels; "
+                                  "use 'let:' helpers")
+        if isinstance(node, ast.Expression):
+            return self.build(node.body, depth + 1)
+        if isinstance(node, ast.Constant):
+            v = node.value
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise self.fail(node, f"{type(v).__name__} literal {v!r} is not allowed; "
+                                      + _GRAMMAR)
+            fv = float(v) if abs(v) < 1e308 else math.inf
+            self.check_const(node, fv, "literal")
+            exact = sp.Integer(v) if isinstance(v, int) else sp.Rational(repr(v))
+            return exact, fv
+        if isinstance(node, ast.Name):
+            if node.id not in self.names:
+                raise self.fail(node, f"unknown name '{node.id}'; declare it (parameters, "
+                                      "uncertain, states, input, let) or fix the spelling")
+            return self.names[node.id], None
+        if isinstance(node, ast.UnaryOp):
+            if not isinstance(node.op, (ast.UAdd, ast.USub)):
+                raise self.fail(node, "only unary + and - are allowed; " + _GRAMMAR)
+            e, v = self.build(node.operand, depth + 1)
+            if isinstance(node.op, ast.USub):
+                return -e, (None if v is None else -v)
+            return e, v
+        if isinstance(node, ast.BinOp):
+            return self.binop(node, depth)
+        if isinstance(node, ast.Call):
+            return self.call(node, depth)
+        word = _NODE_WORDS.get(type(node), type(node).__name__)
+        raise self.fail(node, f"{word} is not allowed in an expression; " + _GRAMMAR)
+
+    def binop(self, node: ast.BinOp, depth: int):
+        a, va = self.build(node.left, depth + 1)
+        b, vb = self.build(node.right, depth + 1)
+        op = node.op
+        const = va is not None and vb is not None
+        if isinstance(op, ast.Add):
+            return a + b, (self.check_const(node, va + vb, "sum") if const else None)
+        if isinstance(op, ast.Sub):
+            return a - b, (self.check_const(node, va - vb, "difference") if const else None)
+        if isinstance(op, ast.Mult):
+            return a * b, (self.check_const(node, va * vb, "product") if const else None)
+        if isinstance(op, ast.Div):
+            if vb is not None and vb == 0.0:
+                raise self.fail(node, "division by zero; fix the denominator")
+            return a / b, (self.check_const(node, va / vb, "quotient") if const else None)
+        if isinstance(op, ast.Pow):
+            if vb is not None and abs(vb) > MAX_EXPONENT:
+                raise self.fail(node, f"exponent {vb:g} is larger than {MAX_EXPONENT} in "
+                                      "magnitude; check the formula")
+            if const:
+                if va == 0.0 and vb < 0:
+                    raise self.fail(node, "zero raised to a negative power; fix the formula")
+                if va < 0 and vb != int(vb):
+                    raise self.fail(node, "negative number raised to a fractional power is "
+                                          "not real; fix the formula")
+                if va != 0.0 and abs(vb) * math.log10(abs(va)) > math.log10(MAX_CONSTANT):
+                    raise self.fail(node, "constant power is too large for a double; "
+                                          "check the formula")
+                return a ** b, self.check_const(node, va ** vb, "power")
+            return a ** b, None
+        raise self.fail(node, "operator is not allowed; " + _GRAMMAR)
+
+    def call(self, node: ast.Call, depth: int):
+        if not isinstance(node.func, ast.Name) or node.func.id not in FUNCTIONS:
+            name = node.func.id if isinstance(node.func, ast.Name) else "this"
+            raise self.fail(node, f"calling {name!s} is not allowed; only the functions "
+                                  + ", ".join(FUNCTIONS) + " may be called")
+        if node.keywords:
+            raise self.fail(node, f"{node.func.id}() takes no keyword arguments")
+        sym_fn, num_fn, lo, hi = FUNCTIONS[node.func.id]
+        if not lo <= len(node.args) <= hi:
+            want = str(lo) if lo == hi else f"{lo} to {hi}"
+            raise self.fail(node, f"{node.func.id}() takes {want} argument(s), "
+                                  f"got {len(node.args)}")
+        built = [self.build(arg, depth + 1) for arg in node.args]
+        exprs = [e for e, _ in built]
+        vals = [v for _, v in built]
+        if all(v is not None for v in vals):
+            try:
+                value = num_fn(*vals)
+            except (ValueError, OverflowError, ZeroDivisionError) as exc:
+                raise self.fail(node, f"{node.func.id}() of a constant is singular "
+                                      f"({exc}); fix the argument") from None
+            self.check_const(node, value, f"{node.func.id}()")
+            return sym_fn(*exprs), value
+        return sym_fn(*exprs), None
+
+
+def parse_expr(text, names: Mapping[str, sp.Expr]) -> sp.Expr:
+    """Parse one model-file expression.
+
+    Parameters
+    ----------
+    text : str, int or float
+        The expression (YAML may hand over a plain number).
+    names : mapping
+        Every name the expression may use, mapped to its SymPy value.
+
+    Returns
+    -------
+    sympy.Expr
+
+    Raises
+    ------
+    ExprError
+        With a message saying what to change and the offset of the problem.
+
+    Examples
+    --------
+    >>> x = sp.Symbol("x", real=True)
+    >>> parse_expr("2*exp(-x) + 0.5", {"x": x})
+    2*exp(-x) + 1/2
+    >>> parse_expr("__import__('os')", {})
+    Traceback (most recent call last):
+    ...
+    smcgen.model.expr.ExprError: character "'" is not allowed in an expression; use numbers, \
+declared names, + - * / **, parentheses and the functions exp, log, sqrt, sin, cos, tan, tanh, \
+abs, sign, min, max
+    """
+    if isinstance(text, bool) or not isinstance(text, (str, int, float)):
+        raise ExprError(f"expected an expression (text or number), found "
+                        f"{type(text).__name__}", 0)
+    text = str(text) if not isinstance(text, str) else text
+    _prescan(text)
+    try:
+        tree = ast.parse(text.replace("\n", " ").replace("\t", " ").strip(), mode="eval")
+    except SyntaxError as exc:
+        off = max((exc.offset or 1) - 1, 0) + (len(text) - len(text.lstrip()))
+        raise ExprError(f"syntax error ({exc.msg}); " + _GRAMMAR, off) from None
+    except (RecursionError, MemoryError, ValueError):
+        raise ExprError("expression is too deeply nested or too large to parse; "
+                        "use 'let:' helpers", 0) from None
+    lead = len(text) - len(text.lstrip())
+    builder = _Builder(" " * lead + text.strip(), names)
+    expr, _ = builder.build(tree)
+    if expr.has(sp.zoo, sp.nan, sp.oo, -sp.oo, sp.I):
+        raise ExprError("expression is not a finite real quantity; fix the formula", 0)
+    return expr

@@ -1,0 +1,447 @@
+"""Model stage: a model file -> a validated, frozen :class:`~smcgen.ir.ProcessModel`.
+
+In: a path to a YAML model file (model-format.md). Out: ``ProcessModel`` with
+the process in deviation variables, split into f, g, Δf, Δg by affinity in
+the input, or with its transfer function(s). Every problem is a
+:class:`~smcgen.errors.ModelError` located at the YAML node that causes it.
+
+Order of work: safe YAML -> structure (jsonschema) -> parameters -> names ->
+operating point -> expressions -> affine split -> equilibrium check ->
+references in the controller and scenario sections.
+"""
+from __future__ import annotations
+
+from pathlib import Path as FsPath
+
+import sympy as sp
+
+from smcgen.errors import ModelError
+from smcgen.ir import (ProcessKind, ProcessModel, StateSpace, TFForm, TransferFunction,
+                       UncertainParameter, freeze)
+from smcgen.model.expr import FUNCTIONS, ExprError, parse_expr
+from smcgen.model.schema import validate_structure
+from smcgen.model.yamlsafe import Document, format_path, read_yaml
+from smcgen.symbolic import Undecidable, to_float, vanishes
+
+__all__ = ["load_model", "load_model_text", "DEFAULT_EQUILIBRIUM_TOLERANCE"]
+
+#: Relative equilibrium tolerance: |dX/dt| at the operating point over the largest
+#: term of that balance. The thesis prints operating points to 4-5 digits (SPEC,
+#: Conventions: the ch. 4 point is an equilibrium to ~1e-5 relative).
+DEFAULT_EQUILIBRIUM_TOLERANCE = 1e-4
+
+_RESERVED = set(FUNCTIONS)
+
+
+class _Ctx:
+    """The document being loaded, with helpers that raise located errors."""
+
+    def __init__(self, doc: Document):
+        self.doc = doc
+
+    def error(self, path, message: str, offset: int | None = None, at_key: bool = False):
+        loc = self.doc.key_loc(path) if at_key else self.doc.loc(path, offset)
+        return ModelError(message, loc, format_path(path))
+
+    def expr(self, path, names: dict) -> sp.Expr:
+        value = self.doc.raw(path)
+        if value is None:
+            value = self._get(path)
+        try:
+            return parse_expr(value, names)
+        except ExprError as exc:
+            raise self.error(path, exc.message, exc.offset) from None
+
+    def const(self, path, names: dict, what: str = "value") -> sp.Expr:
+        """A constant expression (number, or formula of parameters) -> exact SymPy number."""
+        e = self.expr(path, names)
+        if not e.is_number:
+            names_used = ", ".join(sorted(str(s) for s in e.free_symbols))
+            raise self.error(path, f"{what} must be a constant, but uses {names_used}; "
+                                   "use numbers and parameters only")
+        try:
+            to_float(e)
+        except ValueError:
+            raise self.error(path, f"{what} is not a finite real number") from None
+        return e
+
+    def _get(self, path):
+        node = self.doc.data
+        for p in path:
+            node = node[p]
+        return node
+
+
+def _split_affine(ctx: _Ctx, path, expr: sp.Expr, u: sp.Symbol, nominal: dict,
+                  boxes: dict) -> tuple[sp.Expr, sp.Expr]:
+    """Split ``expr = f + g u``; an error names the term that is not affine in u."""
+    second = sp.diff(expr, u, 2)
+    try:
+        affine = vanishes(second.xreplace(nominal), boxes)
+    except Undecidable:
+        affine = False
+    if not affine:
+        bad = [t for t in sp.Add.make_args(expr) if sp.diff(t, u, 2) != 0]
+        term = str(bad[0]) if bad else str(expr)
+        raise ctx.error(path, f"not affine in the input: term '{term}' is nonlinear in "
+                              f"{u}; the process must read f(x) + g(x)*u (eq. 3.1): "
+                              "move the nonlinearity into a state or linearize it")
+    return expr.xreplace({u: 0}), sp.diff(expr, u)
+
+
+def _largest_term(expr: sp.Expr, point: dict) -> float:
+    terms = sp.Add.make_args(sp.expand(expr))
+    vals = [abs(to_float(t.xreplace(point))) for t in terms]
+    return max(vals) if vals else 0.0
+
+
+def _transfer_function(ctx: _Ctx, path, names: dict) -> TransferFunction:
+    spec = ctx._get(path)
+    c = {k: ctx.const(path + (k,), names, k) for k in spec if k not in ("num", "den")}
+    fl = {k: to_float(v) for k, v in c.items()}
+    theta = fl.get("theta", 0.0)
+    if theta < 0:
+        raise ctx.error(path + ("theta",), f"delay theta = {theta:g} is negative; "
+                                           "a dead time is >= 0")
+    if "num" in spec:
+        num = [to_float(ctx.const(path + ("num", i), names, "coefficient"))
+               for i in range(len(spec["num"]))]
+        den = [to_float(ctx.const(path + ("den", i), names, "coefficient"))
+               for i in range(len(spec["den"]))]
+        while len(num) > 1 and num[0] == 0:
+            num.pop(0)
+        if den[0] == 0:
+            raise ctx.error(path + ("den", 0), "leading denominator coefficient is zero; "
+                                               "write den highest power first")
+        if all(v == 0 for v in num):
+            raise ctx.error(path + ("num",), "numerator is zero: the output does not "
+                                             "depend on the input")
+        if len(num) > len(den):
+            raise ctx.error(path + ("num",), "improper transfer function (numerator degree "
+                                             "above denominator degree); a process is proper")
+        return TransferFunction(TFForm.RATIONAL, tuple(num), tuple(den), theta,
+                                freeze({"theta": theta}))
+    for k in ("tau", "zeta", "a1"):
+        if k in fl and fl[k] <= 0:
+            raise ctx.error(path + (k,), f"{k} = {fl[k]:g} must be > 0 for a stable "
+                                         "low-order model")
+    if "b1" in spec:
+        form = TFForm.SOPDT_ZERO
+        num, den = (-fl["b2"], fl["b1"]), (1.0, fl["a2"], fl["a1"])
+        if fl["b1"] == 0:
+            raise ctx.error(path + ("b1",), "b1 = 0 gives a zero static gain")
+    elif "zeta" in spec:
+        form = TFForm.SOPDT
+        num, den = (fl["K"],), (fl["tau"] ** 2, 2 * fl["zeta"] * fl["tau"], 1.0)
+    else:
+        form = TFForm.FOPDT
+        num, den = (fl["K"],), (fl["tau"], 1.0)
+    if "K" in fl and fl["K"] == 0:
+        raise ctx.error(path + ("K",), "gain K = 0: the output does not depend on the input")
+    return TransferFunction(form, tuple(num), tuple(den), theta, freeze(fl))
+
+
+def _check_names(ctx: _Ctx, data: dict) -> None:
+    seen: dict[str, str] = {}
+    for section in ("parameters", "uncertain", "states", "input", "let"):
+        for name in data.get(section, {}) or {}:
+            path = (section, name)
+            if name in _RESERVED:
+                raise ctx.error(path, f"'{name}' is a function name; rename it", at_key=True)
+            if name.endswith("_op"):
+                raise ctx.error(path, f"names ending in '_op' are reserved for operating-point "
+                                      f"constants; rename '{name}'", at_key=True)
+            if name in seen:
+                raise ctx.error(path, f"'{name}' is already declared under '{seen[name]}'; "
+                                      "use distinct names", at_key=True)
+            seen[name] = section
+
+
+def _state_space(ctx: _Ctx, data: dict, params: dict, psyms: dict, uncertain: dict):
+    states = list(data["states"])
+    for key in ("input", "output", "dynamics"):
+        if key not in data:
+            raise ctx.error((), f"missing required key '{key}' for a state-space process; "
+                                "add it (model-format.md §1)")
+    (uname,) = list(data["input"])
+    cnames = {**psyms}
+    for n, p in uncertain.items():
+        cnames[n] = sp.nsimplify(p.nominal, rational=True)
+    cnames_const = {**params, **{n: sp.nsimplify(p.nominal, rational=True)
+                                 for n, p in uncertain.items()}}
+    op_exact = {}
+    for s in states:
+        op_exact[s] = ctx.const(("states", s), cnames_const, f"operating value of {s}")
+    op_exact[uname] = ctx.const(("input", uname), cnames_const, f"operating value of {uname}")
+    x = tuple(sp.Symbol(s, real=True) for s in states)
+    u = sp.Symbol(uname, real=True)
+    names = dict(psyms)
+    for s in uncertain:
+        names[s] = psyms[s]
+    for k, v in op_exact.items():
+        names[f"{k}_op"] = v
+    for s, xs in zip(states, x):
+        names[s] = op_exact[s] + xs
+    names[uname] = op_exact[uname] + u
+    for k in data.get("let", {}) or {}:
+        names[k] = ctx.expr(("let", k), names)
+
+    nominal = {psyms[k]: v for k, v in params.items()}
+    nominal.update({psyms[k]: sp.nsimplify(p.nominal, rational=True)
+                    for k, p in uncertain.items()})
+    boxes = {psyms[k]: (p.low, p.high) for k, p in uncertain.items()}
+    zero = {xs: 0 for xs in x}
+    zero[u] = 0
+
+    dyn = data["dynamics"]
+    for k in dyn:
+        if k not in states:
+            raise ctx.error(("dynamics", k), f"'{k}' is not a state; dynamics keys are the "
+                                             f"states: {', '.join(states)}", at_key=True)
+    for s in states:
+        if s not in dyn:
+            raise ctx.error(("dynamics",), f"no equation for state '{s}'; add 'd{s}/dt' "
+                                           f"as dynamics.{s}")
+    f_list, g_list, residual, rel = [], [], [], []
+    tol = float(data.get("equilibrium_tolerance", DEFAULT_EQUILIBRIUM_TOLERANCE))
+    bad_eq = []
+    for s in states:
+        path = ("dynamics", s)
+        F = ctx.expr(path, names)
+        fa, ga = _split_affine(ctx, path, F, u, nominal, boxes)
+        point = {**zero, **nominal}
+        try:
+            r = sp.nsimplify(0) + fa.xreplace(point)
+            rv = to_float(r)
+            to_float(ga.xreplace(point))
+        except (ValueError, TypeError, ZeroDivisionError):
+            raise ctx.error(path, f"d{s}/dt is not finite at the operating point; check the "
+                                  "formula and the operating values") from None
+        scale = _largest_term(fa, point)
+        rr = abs(rv) / scale if scale > 0 else 0.0
+        if rr > tol:
+            bad_eq.append((s, rv, rr))
+        f_list.append(fa - r)
+        g_list.append(ga)
+        residual.append(r)
+        rel.append(rr)
+    if bad_eq:
+        desc = "; ".join(f"d{s}/dt = {rv:.4g} ({rr:.2g} of its largest term)"
+                         for s, rv, rr in bad_eq)
+        raise ctx.error(("states",), f"the operating point is not an equilibrium: {desc}, "
+                                     f"tolerance {tol:g}; correct the operating values (or the "
+                                     "input's) or set equilibrium_tolerance")
+
+    unc = data.get("uncertainty", {}) or {}
+    df, dg = [], []
+    for k in unc:
+        if k not in states:
+            raise ctx.error(("uncertainty", k), f"'{k}' is not a state; uncertainty keys are "
+                                                f"states: {', '.join(states)}", at_key=True)
+    for s in states:
+        if s in unc:
+            D = ctx.expr(("uncertainty", s), names)
+            a, b = _split_affine(ctx, ("uncertainty", s), D, u, nominal, boxes)
+        else:
+            a, b = sp.Integer(0), sp.Integer(0)
+        df.append(a)
+        dg.append(b)
+
+    H = ctx.expr(("output",), names)
+    if H.has(u):
+        raise ctx.error(("output",), f"the output depends on the input '{uname}'; it must "
+                                     "be a function of the states only")
+    h = H - H.xreplace({**zero, **nominal})
+    if not any(h.has(xs) for xs in x):
+        raise ctx.error(("output",), "the output does not depend on any state; name a state "
+                                     "or a formula of states")
+    eta = None
+    if "normal_form" in data:
+        eta_list = []
+        for i in range(len(data["normal_form"]["eta"])):
+            e = ctx.expr(("normal_form", "eta", i), names)
+            if e.has(u):
+                raise ctx.error(("normal_form", "eta", i), "eta must not depend on the input")
+            eta_list.append(e - e.xreplace({**zero, **nominal}))
+        eta = tuple(eta_list)
+    op_float = {k: to_float(v) for k, v in op_exact.items()}
+    return StateSpace(
+        states=tuple(states), input=uname, x=x, u=u, operating_point=freeze(op_float),
+        f=tuple(f_list), g=tuple(g_list), df=tuple(df), dg=tuple(dg), h=h,
+        residual=tuple(residual), residual_relative=tuple(rel), eta=eta,
+        uncertainty_given=bool(unc))
+
+
+def _check_references(ctx: _Ctx, data: dict, states: list, params: dict, uncertain: dict):
+    ctrl = data.get("controller") or {}
+    obs = ctrl.get("observer") or {}
+    if obs.get("measured") and obs["measured"] not in states:
+        raise ctx.error(("controller", "observer", "measured"),
+                        f"'{obs['measured']}' is not a state")
+    for k in (obs.get("initial") or {}):
+        if k not in states:
+            raise ctx.error(("controller", "observer", "initial", k), f"'{k}' is not a state",
+                            at_key=True)
+    for name, sc in (data.get("scenarios") or {}).items():
+        base = ("scenarios", name)
+        for k in sc.get("initial", {}) or {}:
+            if k not in states:
+                raise ctx.error(base + ("initial", k), f"'{k}' is not a state; initial values "
+                                                       f"are given per state", at_key=True)
+        for k in sc.get("plant", {}) or {}:
+            if k not in ("delay", "transfer_function") and k not in params and k not in uncertain:
+                raise ctx.error(base + ("plant", k), f"'{k}' is not a parameter; plant "
+                                                     "overrides name parameters, uncertain "
+                                                     "parameters or 'delay'", at_key=True)
+        for i, d in enumerate(sc.get("disturbances", []) or []):
+            if "state" in d and d["state"] not in states:
+                raise ctx.error(base + ("disturbances", i, "state"),
+                                f"'{d['state']}' is not a state")
+
+
+def _load(doc: Document) -> ProcessModel:
+    validate_structure(doc)
+    ctx = _Ctx(doc)
+    data = doc.data
+    kinds = [k for k in ("dynamics", "transfer_function", "transfer_matrix") if k in data]
+    if len(kinds) != 1:
+        what = "none" if not kinds else " and ".join(kinds)
+        raise ctx.error((), f"a model needs exactly one of dynamics (with states, input, "
+                            f"output), transfer_function or transfer_matrix; found {what}")
+    kind = {"dynamics": ProcessKind.STATE_SPACE, "transfer_function":
+            ProcessKind.TRANSFER_FUNCTION, "transfer_matrix": ProcessKind.TRANSFER_MATRIX}[kinds[0]]
+    if kind is not ProcessKind.STATE_SPACE:
+        for key in ("states", "input", "output", "let", "uncertainty", "normal_form",
+                    "measured", "region", "delay"):
+            if key in data:
+                hint = ("give the delay as theta in the transfer function" if key == "delay"
+                        else "it belongs to state-space models")
+                raise ctx.error((key,), f"'{key}' is not used by a {kind.value} model; {hint}",
+                                at_key=True)
+    elif "states" not in data:
+        raise ctx.error((), "missing required key 'states' for a state-space process; add it")
+    _check_names(ctx, data)
+
+    params: dict[str, sp.Expr] = {}
+    for k in data.get("parameters", {}) or {}:
+        params[k] = ctx.const(("parameters", k), dict(params), f"parameter {k}")
+    uncertain: dict[str, UncertainParameter] = {}
+    for k, spec in (data.get("uncertain", {}) or {}).items():
+        nom = to_float(ctx.const(("uncertain", k, "nominal"), params, "nominal"))
+        lo = to_float(ctx.const(("uncertain", k, "range", 0), params, "range"))
+        hi = to_float(ctx.const(("uncertain", k, "range", 1), params, "range"))
+        if not lo <= nom <= hi:
+            raise ctx.error(("uncertain", k), f"nominal {nom:g} is outside its range "
+                                              f"[{lo:g}, {hi:g}]; fix the range or nominal")
+        uncertain[k] = UncertainParameter(k, nom, lo, hi)
+    psyms = {k: sp.Symbol(k, real=True) for k in list(params) + list(uncertain)}
+
+    ss = None
+    transfer = None
+    states: list = []
+    const_names = {**params, **{k: sp.nsimplify(p.nominal, rational=True)
+                                for k, p in uncertain.items()}}
+    if kind is ProcessKind.STATE_SPACE:
+        ss = _state_space(ctx, data, params, psyms, uncertain)
+        states = list(ss.states)
+        const_names.update({f"{k}_op": sp.nsimplify(v, rational=True)
+                            for k, v in ss.operating_point.items()})
+    elif kind is ProcessKind.TRANSFER_FUNCTION:
+        transfer = ((_transfer_function(ctx, ("transfer_function",), params),),)
+    else:
+        rows = data["transfer_matrix"]
+        n = len(rows)
+        for i, row in enumerate(rows):
+            if len(row) != n:
+                raise ctx.error(("transfer_matrix", i), f"row {i + 1} has {len(row)} elements; "
+                                                        f"a {n}x{n} process needs {n}")
+        transfer = tuple(tuple(_transfer_function(ctx, ("transfer_matrix", i, j), params)
+                               for j in range(n)) for i in range(n))
+
+    delay = 0.0
+    if "delay" in data:
+        delay = to_float(ctx.const(("delay",), const_names, "delay"))
+        if delay < 0:
+            raise ctx.error(("delay",), f"delay {delay:g} is negative; an input delay is >= 0")
+    limits = None
+    if "input_limits" in data:
+        lo = to_float(ctx.const(("input_limits", 0), const_names, "input limit"))
+        hi = to_float(ctx.const(("input_limits", 1), const_names, "input limit"))
+        if not lo < hi:
+            raise ctx.error(("input_limits",), f"input_limits [{lo:g}, {hi:g}] must be "
+                                               "[low, high] with low < high")
+        if not lo <= 0 <= hi:
+            raise ctx.error(("input_limits",), "the operating input (deviation 0) is outside "
+                                               f"input_limits [{lo:g}, {hi:g}]; the limits "
+                                               "bound the deviation u = U - U_op")
+        limits = (lo, hi)
+    measured = tuple(data.get("measured", states))
+    for i, m in enumerate(measured):
+        if m not in states:
+            raise ctx.error(("measured", i), f"'{m}' is not a state; measured lists states")
+        if measured.index(m) != i:
+            raise ctx.error(("measured", i), f"'{m}' is listed twice")
+    region = {}
+    for k in data.get("region", {}) or {}:
+        if k not in states:
+            raise ctx.error(("region", k), f"'{k}' is not a state", at_key=True)
+        lo = to_float(ctx.const(("region", k, 0), const_names, "region bound"))
+        hi = to_float(ctx.const(("region", k, 1), const_names, "region bound"))
+        op = ss.operating_point[k]
+        if not lo <= op <= hi:
+            raise ctx.error(("region", k), f"region [{lo:g}, {hi:g}] of {k} does not contain "
+                                           f"its operating value {op:g}")
+        region[k] = (lo, hi)
+    design = None
+    if "design_model" in data:
+        design = _transfer_function(ctx, ("design_model", "transfer_function"), params)
+    _check_references(ctx, data, states, params, uncertain)
+
+    lines = {format_path(p): info.line for p, info in doc._info.items()}
+    return ProcessModel(
+        name=data["name"], title=data.get("title", data["name"]),
+        time_unit=data.get("time_unit", "time unit"), source=doc.file, kind=kind,
+        parameters=freeze(params), symbols=freeze(psyms), uncertain=freeze(uncertain),
+        state_space=ss, transfer=transfer, delay=delay, input_limits=limits,
+        measured=measured, region=freeze(region), controller=freeze(data.get("controller")),
+        scenarios=freeze(data.get("scenarios", {})), identify=data.get("identify"),
+        design_model=design,
+        lines=freeze(lines))
+
+
+def load_model_text(data: bytes | str, file: str = "<string>") -> ProcessModel:
+    """Load a model from its text (``file`` is used in messages only).
+
+    Examples
+    --------
+    >>> m = load_model_text('''
+    ... smcgen: 1
+    ... name: tank
+    ... parameters: {k: 0.5}
+    ... states: {h: 2.0}
+    ... input: {q: 1.0}
+    ... output: h
+    ... dynamics: {h: -k*h + q}
+    ... ''')
+    >>> m.state_space.f, m.state_space.g
+    ((1 - k*(h + 2),), (1,))
+    """
+    raw = data.encode("utf-8") if isinstance(data, str) else data
+    return _load(read_yaml(raw, file))
+
+
+def load_model(path) -> ProcessModel:
+    """Load and validate a model file (model-format.md) into a :class:`ProcessModel`.
+
+    Raises
+    ------
+    ModelError
+        With ``file:line:col: key.path: what is wrong; what to change``.
+    """
+    p = FsPath(path)
+    try:
+        with open(p, "rb") as fh:
+            raw = fh.read(2 * (1 << 20) + 1)
+    except OSError as exc:
+        raise ModelError(f"cannot read model file: {exc.strerror}", None, str(p)) from None
+    return _load(read_yaml(raw, str(path)))

@@ -1,0 +1,285 @@
+"""Structural validation of a model file (model-format.md §1-§4) with located errors.
+
+In: a :class:`~smcgen.model.yamlsafe.Document`. Out: nothing, or the first
+structural problem (in file order) as a :class:`~smcgen.errors.ModelError`:
+unknown or missing keys, wrong types, bad names. The schema is checked by
+``jsonschema``; this module only owns the schema and turns validator errors
+into messages that say what to change. Meaning (declared names, expressions,
+equilibrium) is checked later by the loader.
+"""
+from __future__ import annotations
+
+import jsonschema
+
+from smcgen.errors import ModelError
+from smcgen.model.yamlsafe import Document, format_path
+
+__all__ = ["MODEL_SCHEMA", "SCHEMES", "validate_structure"]
+
+NAME = r"^[A-Za-z][A-Za-z0-9_]*$"
+MODEL_NAME = r"^[a-z][a-z0-9_]*$"
+
+_num = {"type": "number"}
+_pos = {"type": "number", "exclusiveMinimum": 0}
+_nonneg = {"type": "number", "minimum": 0}
+#: A number, or a constant expression of the parameters (e.g. ``4/7``, ``-um_op``).
+_numexpr = {"type": ["number", "string"]}
+_expr = {"type": ["number", "string"]}
+_pair = {"type": "array", "items": _numexpr, "minItems": 2, "maxItems": 2}
+_numpair = {"type": "array", "items": _num, "minItems": 2, "maxItems": 2}
+
+
+def _map(values: dict, min_props: int = 0) -> dict:
+    return {"type": "object", "propertyNames": {"pattern": NAME},
+            "additionalProperties": values, "minProperties": min_props}
+
+
+def _obj(props: dict, required: tuple = ()) -> dict:
+    return {"type": "object", "properties": props, "required": list(required),
+            "additionalProperties": False}
+
+
+_fopdt = _obj({"K": _numexpr, "tau": _numexpr, "theta": _numexpr}, ("K", "tau", "theta"))
+_sopdt = _obj({"K": _numexpr, "tau": _numexpr, "zeta": _numexpr, "theta": _numexpr},
+              ("K", "tau", "zeta", "theta"))
+_sopdt_zero = _obj({"b2": _numexpr, "b1": _numexpr, "a2": _numexpr, "a1": _numexpr,
+                    "theta": _numexpr}, ("b2", "b1", "a2", "a1", "theta"))
+_rational = _obj({"num": {"type": "array", "items": _numexpr, "minItems": 1},
+                  "den": {"type": "array", "items": _numexpr, "minItems": 1},
+                  "theta": _numexpr}, ("num", "den"))
+TRANSFER_FUNCTION = {"type": "object", "oneOf": [_fopdt, _sopdt, _sopdt_zero, _rational]}
+
+_sliding = {"type": "object", "additionalProperties": False, "maxProperties": 1,
+            "minProperties": 1,
+            "properties": {
+                "c": {"type": "array", "items": _num, "minItems": 1},
+                "Q": {"type": "array", "minItems": 2, "maxItems": 2,
+                      "items": {"type": "array", "items": _num, "minItems": 2, "maxItems": 2}}}}
+_bounds = {"oneOf": [{"const": "auto"},
+                     _obj({"f_max": {"oneOf": [_nonneg, {"const": "auto"}]},
+                           "b_min": {"oneOf": [_num, {"const": "auto"}]}})]}
+_predictor = {"oneOf": [{"type": "null"}, _obj({"delay": _nonneg})]}
+_observer = {"oneOf": [{"type": "null"}, _obj({
+    "measured": {"type": "string", "pattern": NAME},
+    "poles": {"type": "array", "items": _num, "minItems": 1},
+    "switching_gain": _pos, "boundary_layer": _pos,
+    "initial": _map(_numexpr)}, ("poles", "switching_gain", "boundary_layer"))]}
+_gain = _obj({"k0": _nonneg, "gamma": _pos})
+_seom = _obj({"zeros": {"oneOf": [{"const": "auto"}, {"type": "array", "items": _num}]},
+              "shift": {"type": "array", "items": _nonneg},
+              "lambda_s": _nonneg, "samples": {"type": "integer", "minimum": 1},
+              "max_iterations": {"type": "integer", "minimum": 1}})
+_nfc = _obj({"terms": {"type": "integer", "minimum": 2}, "alpha": _numpair, "K3": _num,
+             "eta": _nonneg, "momentum": _nonneg, "psi": _pos})
+_estimator = _obj({"q": {"type": "integer", "minimum": 1},
+                   "hidden": {"type": "integer", "minimum": 1},
+                   "eta": _nonneg, "momentum": _nonneg, "init": _nonneg,
+                   "seed": {"type": "integer"}})
+_delta = {"oneOf": [_nonneg, {"type": "array", "items": _nonneg, "minItems": 1}]}
+
+_COMMON = {"scheme": {"type": "string"}, "sample_time": _pos}
+#: Settings each scheme uses (model-format.md §3); anything else is an error.
+SCHEMES: dict[str, dict] = {
+    "sopdt_smc": {"sliding": _sliding, "alpha": _nonneg, "beta": _pos, "delta": _delta,
+                  "predictor": _predictor},
+    "fopdt_smc": {"sliding": _sliding, "alpha": _nonneg, "beta": _pos, "delta": _delta,
+                  "predictor": _predictor},
+    "decentralized_smc": {"sliding": _sliding, "alpha": _nonneg, "beta": _pos,
+                          "delta": _delta, "w_max": _nonneg, "predictor": _predictor,
+                          "pairing": {"oneOf": [{"const": "auto"},
+                                                {"type": "array",
+                                                 "items": {"type": "integer", "minimum": 1}}]},
+                          "decoupler": {"enum": ["inverted", "forward", "none"]}},
+    "adaptive_smc": {"sliding": _sliding, "beta": _pos, "gain": _gain, "bounds": _bounds,
+                     "predictor": _predictor, "observer": _observer},
+    "seom_smc": {"sliding": _sliding, "beta": _pos, "gain": _gain, "bounds": _bounds,
+                 "predictor": _predictor, "observer": _observer, "seom": _seom},
+    "smc_nfc": {"sliding": _sliding, "gamma": _nonneg, "bounds": _bounds,
+                "predictor": _predictor, "observer": _observer, "nfc": _nfc,
+                "estimator": _estimator},
+}
+CONTROLLER = {
+    "type": "object", "required": ["scheme"],
+    "properties": {"scheme": {"enum": sorted(SCHEMES)}},
+    "allOf": [
+        {"if": {"properties": {"scheme": {"const": name}}},
+         "then": {"properties": {**_COMMON, **props}, "additionalProperties": False}}
+        for name, props in SCHEMES.items()
+    ],
+}
+
+_plant_value = {"oneOf": [_numexpr, _obj({"scale": _num}, ("scale",))]}
+SCENARIO = _obj({
+    "title": {"type": "string"},
+    "figure": {"type": "string"},
+    "horizon": _pos,
+    "initial": _map(_numexpr),
+    "setpoint": {"oneOf": [_num, _obj({"value": _num, "at": _nonneg}, ("value",))]},
+    "plant": {"type": "object", "propertyNames": {"pattern": NAME},
+              "properties": {"delay": _nonneg, "transfer_function": TRANSFER_FUNCTION},
+              "additionalProperties": _plant_value},
+    "disturbances": {"type": "array", "items": {"oneOf": [
+        _obj({"state": {"type": "string", "pattern": NAME}, "value": _num, "from": _nonneg},
+             ("state", "value")),
+        _obj({"transfer_functions": {"type": "array", "items": TRANSFER_FUNCTION},
+              "value": _num, "from": _nonneg}, ("transfer_functions",)),
+    ]}},
+    "measurement": _obj({"offset": _num, "from": _nonneg, "noise_std": _nonneg,
+                         "seed": {"type": "integer"}}),
+    "hold_operating_point": {"type": "boolean"},
+    "controller": {"type": "object"},
+    "compare": {"type": "array", "items": {"type": "string", "pattern": NAME}},
+}, ("horizon",))
+
+MODEL_SCHEMA = {
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "type": "object",
+    "required": ["smcgen", "name"],
+    "properties": {
+        "smcgen": {"const": 1},
+        "name": {"type": "string", "pattern": MODEL_NAME, "maxLength": 48},
+        "title": {"type": "string"},
+        "description": {"type": "string"},
+        "time_unit": {"type": "string"},
+        "parameters": _map(_numexpr),
+        "uncertain": _map(_obj({"nominal": _numexpr, "range": _pair}, ("nominal", "range"))),
+        "states": _map(_numexpr, 1),
+        "input": _map(_numexpr, 1) | {"maxProperties": 1},
+        "output": _expr,
+        "let": _map(_expr),
+        "dynamics": _map(_expr, 1),
+        "uncertainty": _map(_expr),
+        "delay": _numexpr,
+        "input_limits": _pair,
+        "measured": {"type": "array", "items": {"type": "string", "pattern": NAME},
+                     "minItems": 1},
+        "normal_form": _obj({"eta": {"type": "array", "items": _expr, "minItems": 1}},
+                            ("eta",)),
+        "region": _map(_pair),
+        "equilibrium_tolerance": _pos,
+        "transfer_function": TRANSFER_FUNCTION,
+        "transfer_matrix": {"type": "array", "minItems": 1,
+                            "items": {"type": "array", "minItems": 1,
+                                      "items": TRANSFER_FUNCTION}},
+        "identify": {"enum": ["fopdt", "sopdt", "sopdt_zero"]},
+        "design_model": _obj({"transfer_function": TRANSFER_FUNCTION}, ("transfer_function",)),
+        "controller": CONTROLLER,
+        "scenarios": _map(SCENARIO),
+    },
+    "additionalProperties": False,
+}
+
+_TYPE_WORDS = {"number": "a number", "string": "text", "object": "a mapping (key: value)",
+               "array": "a list [..]", "integer": "a whole number", "boolean": "true or false",
+               "null": "null"}
+
+
+def _describe(value) -> str:
+    if isinstance(value, bool):
+        return f"{str(value).lower()}"
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, list):
+        return "a list"
+    if value is None:
+        return "nothing (null)"
+    text = repr(value)
+    return text if len(text) < 40 else text[:37] + "..."
+
+
+def _message(err: jsonschema.ValidationError) -> tuple[str, tuple, bool]:
+    """(message, path, point at key?) for one validator error."""
+    path = tuple(err.absolute_path)
+    v = err.validator
+    inst = err.instance
+    if v == "additionalProperties" and isinstance(inst, dict):
+        allowed = sorted(err.schema.get("properties", {}))
+        pats = err.schema.get("patternProperties", {})
+        extra = [k for k in inst if k not in allowed and not pats]
+        key = extra[0] if extra else "?"
+        hint = f"allowed keys: {', '.join(allowed)}" if allowed else "remove it"
+        return f"unknown key '{key}'; {hint}", path + (key,), True
+    if v == "required":
+        missing = [k for k in err.validator_value if k not in inst]
+        return f"missing required key '{missing[0]}'; add it", path, False
+    if v == "propertyNames":
+        bad = next((k for k in inst if not isinstance(k, str)), None)
+        return ("names must start with a letter and use only letters, digits and '_'"
+                + (f" (found {bad!r})" if bad else ""), path, True)
+    if v == "pattern" and path and isinstance(inst, str):
+        return (f"{inst!r} is not a valid name; use a letter followed by letters, digits "
+                "or '_'" + (" (lower case only)" if err.validator_value == MODEL_NAME else ""),
+                path, False)
+    if v == "pattern":
+        # propertyNames failure reported on the key itself
+        return (f"key {inst!r} is not a valid name; use a letter followed by letters, digits "
+                "or '_'", path + (inst,), True)
+    if v == "type":
+        want = err.validator_value
+        want = [want] if isinstance(want, str) else want
+        words = " or ".join(_TYPE_WORDS.get(w, w) for w in want)
+        return f"expected {words}, found {_describe(inst)}", path, False
+    if v == "enum":
+        opts = ", ".join(str(o) for o in err.validator_value)
+        return f"{_describe(inst)} is not one of: {opts}", path, False
+    if v == "const":
+        return f"expected {err.validator_value!r}, found {_describe(inst)}", path, False
+    if v in ("minItems", "maxItems"):
+        n = err.validator_value
+        word = "at least" if v == "minItems" else "at most"
+        return f"needs {word} {n} item(s), found {len(inst)}", path, False
+    if v in ("minProperties", "maxProperties"):
+        n = err.validator_value
+        word = "at least" if v == "minProperties" else "at most"
+        return f"needs {word} {n} entr{'y' if n == 1 else 'ies'}, found {len(inst)}", path, False
+    if v in ("minimum", "exclusiveMinimum"):
+        op = ">=" if v == "minimum" else ">"
+        return f"must be {op} {err.validator_value}, found {_describe(inst)}", path, False
+    if v == "maxLength":
+        return f"is longer than {err.validator_value} characters", path, False
+    if v == "oneOf":
+        return (f"{_describe(inst)} matches none of the accepted forms; see "
+                "docs/model-format.md for this key", path, False)
+    return f"invalid value: {err.message}", path, False
+
+
+def _best(errors: list) -> jsonschema.ValidationError:
+    # Descend into oneOf alternatives when exactly one alternative has the right type,
+    # so "unknown key 'tua'" is reported instead of "matches none of the forms".
+    err = min(errors, key=lambda e: (-len(e.absolute_path), str(e.validator)))
+    while err.validator == "oneOf" and err.context:
+        typed = [e for e in err.context if e.validator not in ("type", "const", "enum")]
+        if not typed:
+            break
+        err = min(typed, key=lambda e: (-len(e.absolute_path), len(e.schema_path)))
+    return err
+
+
+def validate_structure(doc: Document) -> None:
+    """Raise :class:`ModelError` for the first structural problem of ``doc``.
+
+    Examples
+    --------
+    >>> from smcgen.model.yamlsafe import read_yaml
+    >>> doc = read_yaml(b"smcgen: 1\\nname: m\\nstates: {x: 0}\\ntypo: 1\\n", "m.yaml")
+    >>> try:
+    ...     validate_structure(doc)
+    ... except ModelError as e:
+    ...     print(e)
+    m.yaml:4:1: typo: unknown key 'typo'; allowed keys: controller, delay, description, \
+dynamics, equilibrium_tolerance, identify, input, input_limits, let, measured, name, \
+normal_form, output, parameters, region, scenarios, smcgen, states, time_unit, title, \
+transfer_function, transfer_matrix, uncertain, uncertainty
+    """
+    validator = jsonschema.Draft202012Validator(MODEL_SCHEMA)
+    errors = list(validator.iter_errors(doc.data))
+    if not errors:
+        return
+    candidates = []
+    for err in errors:
+        best = _best([err])
+        msg, path, at_key = _message(best)
+        loc = doc.key_loc(path) if at_key else doc.loc(path)
+        candidates.append((loc.line, loc.col, msg, path, loc))
+    line, col, msg, path, loc = min(candidates, key=lambda c: (c[0], c[1]))
+    raise ModelError(msg, loc, format_path(path))
