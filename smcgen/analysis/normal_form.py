@@ -106,7 +106,7 @@ def _symbolic_zero_dynamics(xi, eta, q, x):
             return None, eta_syms
         subs_eta = dict(zip(eta, eta_syms))
         sols = sp.solve([e.xreplace(subs_eta) for e in eqs], others, dict=True)
-        at_zero = {s: 0 for s in eta_syms}
+        at_zero = {s: sp.S.Zero for s in eta_syms}
         good = [s for s in sols if all(abs(complex(v.xreplace(at_zero).evalf())) < 1e-12
                                        for v in s.values())]
         if len(good) != 1:

@@ -66,7 +66,7 @@ def observer_gains(states, f, x, measured: str, poles, switching_gain: float) ->
     if len(poles) != len(rest):
         raise AnalysisError(f"observer.poles needs {len(rest)} values (one per unmeasured "
                             f"state), got {len(poles)}")
-    at0 = {xi: 0 for xi in x}
+    at0 = {xi: sp.S.Zero for xi in x}
     J = sp.Matrix(f).jacobian(sp.Matrix(x)).xreplace(at0).evalf(30)
     Jn = np.array(J.tolist(), dtype=float)
     A_r = Jn[np.ix_(rest, rest)]

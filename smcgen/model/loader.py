@@ -73,7 +73,7 @@ class _Ctx:
 
 
 def _split_affine(ctx: _Ctx, path, expr: sp.Expr, u: sp.Symbol, nominal: dict,
-                  boxes: dict) -> tuple[sp.Expr, sp.Expr]:
+                  boxes: dict, absolute: dict) -> tuple[sp.Expr, sp.Expr]:
     """Split ``expr = f + g u``; an error names the term that is not affine in u."""
     second = sp.diff(expr, u, 2)
     try:
@@ -82,11 +82,12 @@ def _split_affine(ctx: _Ctx, path, expr: sp.Expr, u: sp.Symbol, nominal: dict,
         affine = False
     if not affine:
         bad = [t for t in sp.Add.make_args(expr) if sp.diff(t, u, 2) != 0]
-        term = str(bad[0]) if bad else str(expr)
+        # show the term in the user's absolute variables, not the internal deviations
+        term = str((bad[0] if bad else expr).xreplace(absolute))
         raise ctx.error(path, f"not affine in the input: term '{term}' is nonlinear in "
                               f"{u}; the process must read f(x) + g(x)*u (eq. 3.1): "
                               "move the nonlinearity into a state or linearize it")
-    return expr.xreplace({u: 0}), sp.diff(expr, u)
+    return expr.xreplace({u: sp.S.Zero}), sp.diff(expr, u)
 
 
 def _largest_term(expr: sp.Expr, point: dict) -> float:
@@ -190,8 +191,10 @@ def _state_space(ctx: _Ctx, data: dict, params: dict, psyms: dict, uncertain: di
     nominal.update({psyms[k]: sp.nsimplify(p.nominal, rational=True)
                     for k, p in uncertain.items()})
     boxes = {psyms[k]: (p.low, p.high) for k, p in uncertain.items()}
-    zero = {xs: 0 for xs in x}
-    zero[u] = 0
+    zero = {xs: sp.S.Zero for xs in x}
+    zero[u] = sp.S.Zero
+    absolute = {xs: sp.Symbol(s, real=True) - op_exact[s] for s, xs in zip(states, x)}
+    absolute[u] = sp.Symbol(uname, real=True) - op_exact[uname]
 
     dyn = data["dynamics"]
     for k in dyn:
@@ -201,14 +204,14 @@ def _state_space(ctx: _Ctx, data: dict, params: dict, psyms: dict, uncertain: di
     for s in states:
         if s not in dyn:
             raise ctx.error(("dynamics",), f"no equation for state '{s}'; add 'd{s}/dt' "
-                                           f"as dynamics.{s}")
+                                           f"as dynamics.{s}", at_key=True)
     f_list, g_list, residual, rel = [], [], [], []
     tol = float(data.get("equilibrium_tolerance", DEFAULT_EQUILIBRIUM_TOLERANCE))
     bad_eq = []
     for s in states:
         path = ("dynamics", s)
         F = ctx.expr(path, names)
-        fa, ga = _split_affine(ctx, path, F, u, nominal, boxes)
+        fa, ga = _split_affine(ctx, path, F, u, nominal, boxes, absolute)
         point = {**zero, **nominal}
         try:
             r = sp.nsimplify(0) + fa.xreplace(point)
@@ -228,7 +231,7 @@ def _state_space(ctx: _Ctx, data: dict, params: dict, psyms: dict, uncertain: di
     if bad_eq:
         desc = "; ".join(f"d{s}/dt = {rv:.4g} ({rr:.2g} of its largest term)"
                          for s, rv, rr in bad_eq)
-        raise ctx.error(("states",), f"the operating point is not an equilibrium: {desc}, "
+        raise ctx.error(("states", bad_eq[0][0]), f"the operating point is not an equilibrium: {desc}, "
                                      f"tolerance {tol:g}; correct the operating values (or the "
                                      "input's) or set equilibrium_tolerance")
 
@@ -241,7 +244,8 @@ def _state_space(ctx: _Ctx, data: dict, params: dict, psyms: dict, uncertain: di
     for s in states:
         if s in unc:
             D = ctx.expr(("uncertainty", s), names)
-            a, b = _split_affine(ctx, ("uncertainty", s), D, u, nominal, boxes)
+            a, b = _split_affine(ctx, ("uncertainty", s), D, u, nominal, boxes,
+                                 absolute)
         else:
             a, b = sp.Integer(0), sp.Integer(0)
         df.append(a)
@@ -323,8 +327,11 @@ def _load(doc: Document) -> ProcessModel:
     _check_names(ctx, data)
 
     params: dict[str, sp.Expr] = {}
+    # states and inputs are known names here, so that using one gets "must be a constant"
+    variables = {k: sp.Symbol(k) for sec in ("states", "input", "let")
+                 for k in (data.get(sec) or {})}
     for k in data.get("parameters", {}) or {}:
-        params[k] = ctx.const(("parameters", k), dict(params), f"parameter {k}")
+        params[k] = ctx.const(("parameters", k), {**variables, **params}, f"parameter {k}")
     uncertain: dict[str, UncertainParameter] = {}
     for k, spec in (data.get("uncertain", {}) or {}).items():
         nom = to_float(ctx.const(("uncertain", k, "nominal"), params, "nominal"))

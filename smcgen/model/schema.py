@@ -280,6 +280,8 @@ transfer_function, transfer_matrix, uncertain, uncertainty
         best = _best([err])
         msg, path, at_key = _message(best)
         loc = doc.key_loc(path) if at_key else doc.loc(path)
-        candidates.append((loc.line, loc.col, msg, path, loc))
-    line, col, msg, path, loc = min(candidates, key=lambda c: (c[0], c[1]))
+        # file order; on the same line an unknown key is the likelier cause than a missing one
+        prio = 0 if best.validator == "additionalProperties" else 1
+        candidates.append((loc.line, prio, loc.col, msg, path, loc))
+    _, _, _, msg, path, loc = min(candidates, key=lambda c: c[:3])
     raise ModelError(msg, loc, format_path(path))
