@@ -28,7 +28,8 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("model", help="model file (YAML, see docs/model-format.md)")
     a.add_argument("--json", action="store_true",
                    help="print the analysis as JSON (model-format.md §6)")
-    a.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
+    a.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show tracebacks on errors")
     return p
 
 

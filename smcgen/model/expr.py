@@ -269,8 +269,8 @@ def parse_expr(text, names: Mapping[str, sp.Expr]) -> sp.Expr:
     Examples
     --------
     >>> x = sp.Symbol("x", real=True)
-    >>> parse_expr("2*exp(-x) + 0.5", {"x": x})
-    2*exp(-x) + 1/2
+    >>> parse_expr("2*exp(-x) + 0.5", {"x": x}) == 2*sp.exp(-x) + sp.Rational(1, 2)
+    True
     >>> parse_expr("__import__('os')", {})
     Traceback (most recent call last):
     ...

@@ -430,8 +430,9 @@ def load_model_text(data: bytes | str, file: str = "<string>") -> ProcessModel:
     ... output: h
     ... dynamics: {h: -k*h + q}
     ... ''')
-    >>> m.state_space.f, m.state_space.g
-    ((1 - k*(h + 2),), (1,))
+    >>> k, h = m.symbols["k"], m.state_space.x[0]
+    >>> m.state_space.f == (1 - k*(h + 2),), m.state_space.g
+    (True, (1,))
     """
     raw = data.encode("utf-8") if isinstance(data, str) else data
     return _load(read_yaml(raw, file))

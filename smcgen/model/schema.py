@@ -266,10 +266,7 @@ def validate_structure(doc: Document) -> None:
     ...     validate_structure(doc)
     ... except ModelError as e:
     ...     print(e)
-    m.yaml:4:1: typo: unknown key 'typo'; allowed keys: controller, delay, description, \
-dynamics, equilibrium_tolerance, identify, input, input_limits, let, measured, name, \
-normal_form, output, parameters, region, scenarios, smcgen, states, time_unit, title, \
-transfer_function, transfer_matrix, uncertain, uncertainty
+    m.yaml:4:1: typo: unknown key 'typo'; allowed keys: controller, delay, ...
     """
     validator = jsonschema.Draft202012Validator(MODEL_SCHEMA)
     errors = list(validator.iter_errors(doc.data))

@@ -1,0 +1,91 @@
+"""The ``smcgen analyze`` command: report, JSON contract (model-format §6), exit codes."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from importlib import resources
+
+import jsonschema
+import pytest
+
+from conftest import MODELS, SHIPPED
+from smcgen.cli import main
+
+SCHEMA = json.loads(resources.files("smcgen").joinpath("schemas/analyze.schema.json").read_text())
+
+
+def _run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_json_validates_against_schema(name, capsys):
+    code, out, err = _run(capsys, "analyze", str(MODELS / f"{name}.yaml"), "--json")
+    assert code == 0, err
+    obj = json.loads(out)
+    jsonschema.Draft202012Validator(SCHEMA).validate(obj)
+    assert obj["name"] == name
+
+
+def test_schema_rejects_a_broken_object():
+    bad = {"name": "x", "process": "state_space", "recommended_scheme": "seom_smc", "notes": []}
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(bad, SCHEMA)   # state-space objects need the §6 keys
+
+
+def test_json_values_for_ch4(capsys):
+    code, out, _ = _run(capsys, "analyze", str(MODELS / "ch4_vdv_nonisothermal.yaml"), "--json")
+    obj = json.loads(out)
+    assert obj["states"] == ["CA", "CB", "T"]
+    assert obj["operating_point"] == {"CA": 1.25, "CB": 0.9, "T": 407.15, "um": 19.5218}
+    assert obj["relative_degree"] == 1 and obj["minimum_phase"] is False
+    assert obj["zero_polynomial"] == pytest.approx([-0.9, 100.3636, 1233.0296], rel=1e-4)
+    assert obj["seom"]["epsilon"] == pytest.approx([-6.2415e-4, -2.5991e-3], rel=1e-4)
+    assert all(len(z) == 2 for z in obj["linearization"]["zeros"])    # [re, im]
+
+
+@pytest.mark.parametrize("name", ["ch3_cstr", "ch4_vdv_nonisothermal", "ex2_5_wood_berry"])
+def test_text_report(name, capsys):
+    code, out, _ = _run(capsys, "analyze", str(MODELS / f"{name}.yaml"))
+    assert code == 0
+    assert "Recommended scheme:" in out
+    if name == "ch3_cstr":
+        assert "MINIMUM PHASE" in out and "zero dynamics" in out
+    if name == "ch4_vdv_nonisothermal":
+        assert "NON-MINIMUM PHASE" in out and "singular time" in out
+
+
+def test_invalid_model_exits_2_with_one_line(tmp_path, capsys):
+    p = tmp_path / "bad.yaml"
+    p.write_text("smcgen: 1\nname: m\nstates: {x: 0}\ninput: {u: 0}\noutput: x\n"
+                 "dynamics: {x: -x + u**2}\n")
+    code, out, err = _run(capsys, "analyze", str(p), "--json")
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and f"{p}:6:" in err and "not affine" in err
+
+
+def test_unanalysable_model_exits_2(tmp_path, capsys):
+    p = tmp_path / "deaf.yaml"
+    p.write_text("smcgen: 1\nname: m\nstates: {x: 0, z: 0}\ninput: {u: 0}\noutput: x\n"
+                 "dynamics: {x: -x, z: -z + u}\n")
+    code, out, err = _run(capsys, "analyze", str(p))
+    assert code == 2 and out == ""
+    assert "stage analysis" in err and "never reaches the output" in err
+
+
+def test_subprocess_exit_codes_and_version(tmp_path):
+    exe = [sys.executable, "-m", "smcgen.cli"]
+    r = subprocess.run(exe + ["--version"], capture_output=True, text=True, check=False)
+    assert r.returncode == 0 and r.stdout.startswith("smcgen ")
+    r = subprocess.run(exe + ["--help"], capture_output=True, text=True, check=False)
+    assert r.returncode == 0 and "analyze" in r.stdout
+    r = subprocess.run(exe + ["analyze", str(tmp_path / "missing.yaml")], capture_output=True,
+                       text=True, check=False)
+    assert r.returncode == 2 and r.stdout == "" and "cannot read model file" in r.stderr
+    assert "Traceback" not in r.stderr
+    r = subprocess.run(exe + ["--debug", "analyze", str(tmp_path / "missing.yaml")],
+                       capture_output=True, text=True, check=False)
+    assert r.returncode == 2 and "Traceback" in r.stderr
