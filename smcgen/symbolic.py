@@ -3,8 +3,10 @@
 "Vanishes" (SPEC, Pipeline stage 2) means *symbolically zero after
 simplification*. Deciding it by ``simplify`` alone is slow and, for large
 expressions, unreliable; so :func:`vanishes` first evaluates the expression at
-random points with 50-digit arithmetic. A clearly non-zero value proves it
-does not vanish. If it is numerically zero everywhere, simplification must
+random rational points, at 30 and at 60 digits. A value that is the same to
+20 digits at both precisions is a true value, and a non-zero one proves that
+the expression does not vanish (however small it is: ``1e-40*x`` is not zero).
+A value that shrinks with the precision is cancellation residue. If it is numerically zero everywhere, simplification must
 confirm it; if simplification cannot, the case is undecidable and an error,
 never a silent guess.
 """
@@ -17,8 +19,8 @@ import sympy as sp
 
 __all__ = ["Undecidable", "vanishes", "to_float", "sample_point"]
 
-_PREC = 50
-_ZERO = sp.Float("1e-30")
+_PREC = 30
+_STABLE = 1e-20
 
 
 class Undecidable(ArithmeticError):
@@ -36,11 +38,20 @@ def sample_point(symbols: Sequence[sp.Symbol], boxes: Mapping[sp.Symbol, tuple],
     return point
 
 
-def _value(expr: sp.Expr, point: dict):
-    v = expr.xreplace(point).evalf(_PREC)
+def _value(expr: sp.Expr, point: dict, prec: int = _PREC):
+    v = expr.xreplace(point).evalf(prec)
     if not v.is_number:
         raise Undecidable(f"could not evaluate {expr} numerically")
     return v
+
+
+def _truly_nonzero(expr: sp.Expr, point: dict) -> bool:
+    """The value at ``point`` is non-zero and stable under a doubling of precision."""
+    lo = complex(_value(expr, point, _PREC))
+    hi = complex(_value(expr, point, 2 * _PREC))
+    if hi == 0:
+        return False
+    return abs(lo - hi) <= _STABLE * abs(hi)
 
 
 def vanishes(expr: sp.Expr, boxes: Mapping[sp.Symbol, tuple] | None = None,
@@ -71,20 +82,15 @@ def vanishes(expr: sp.Expr, boxes: Mapping[sp.Symbol, tuple] | None = None,
     expr = sp.sympify(expr)
     if expr == 0:
         return True
-    if expr.is_number:
-        return bool(abs(_value(expr, {})) < _ZERO)
     boxes = dict(boxes or {})
     rng = random.Random(seed)
     syms = sorted(expr.free_symbols, key=lambda s: s.name)
-    for _ in range(points):
+    for _ in range(points if syms else 1):
         try:
-            v = _value(expr, sample_point(syms, boxes, rng))
-        except (ZeroDivisionError, TypeError):
+            if _truly_nonzero(expr, sample_point(syms, boxes, rng)):
+                return False
+        except (ZeroDivisionError, TypeError, OverflowError):
             continue
-        if v.has(sp.I):
-            v = abs(v)
-        if v.is_finite and abs(v) > _ZERO:
-            return False
     for simplifier in (sp.expand, lambda e: sp.cancel(sp.together(e)), sp.simplify):
         if simplifier(expr) == 0:
             return True

@@ -110,12 +110,16 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
                         np.array(C.tolist(), float).ravel(), poles, zeros, tuple(P))
 
     nf = None
-    try:
-        nf = normal_form(rd.lf, rd.rho, f, g, df, dg, x, ss.eta, at_op, boxes)
-    except AnalysisError as exc:
-        if mp or ss.eta is not None:
-            raise
-        notes.append(f"normal form of the (non-minimum-phase) output not computed: {exc}")
+    if rd.vanishing_at_op:
+        notes.append("normal form not computed: it needs L_g L_f^{ρ-1} h ≠ 0 at the operating "
+                     "point; the verdict comes from the linearization")
+    else:
+        try:
+            nf = normal_form(rd.lf, rd.rho, f, g, df, dg, x, ss.eta, at_op, boxes)
+        except AnalysisError as exc:
+            if mp or ss.eta is not None:
+                raise
+            notes.append(f"normal form of the (non-minimum-phase) output not computed: {exc}")
     if nf is not None and len(nf.zd_eigenvalues) and len(zeros) == len(nf.zd_eigenvalues):
         if not np.allclose(np.sort_complex(nf.zd_eigenvalues), np.sort_complex(zeros),
                            rtol=1e-6, atol=1e-9):
