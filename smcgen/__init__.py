@@ -19,8 +19,15 @@ Examples
 >>> m.analyze().relative_degree
 1
 """
-from smcgen.errors import (AnalysisError, BuildError, CodegenError, Location, ModelError,
-                           SmcgenError, SynthesisError)
+from smcgen.errors import (
+                           AnalysisError,
+                           BuildError,
+                           CodegenError,
+                           Location,
+                           ModelError,
+                           SmcgenError,
+                           SynthesisError,
+)
 from smcgen.ir import Analysis, ProcessKind, ProcessModel
 from smcgen.model import load_model_text, load_step_response
 from smcgen.pipeline import analyze, load_model

@@ -6,9 +6,10 @@ expressions, unreliable; so :func:`vanishes` first evaluates the expression at
 random rational points, at 30 and at 60 digits. A value that is the same to
 20 digits at both precisions is a true value, and a non-zero one proves that
 the expression does not vanish (however small it is: ``1e-40*x`` is not zero).
-A value that shrinks with the precision is cancellation residue. If it is numerically zero everywhere, simplification must
-confirm it; if simplification cannot, the case is undecidable and an error,
-never a silent guess.
+A value that shrinks with the precision is cancellation residue. If the
+expression is numerically zero everywhere, simplification must confirm it; if
+simplification cannot, the case is undecidable and an error, never a silent
+guess.
 """
 from __future__ import annotations
 

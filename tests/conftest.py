@@ -14,7 +14,7 @@ SHIPPED = sorted(p.stem for p in MODELS.glob("*.yaml"))
 NONLINEAR = [m for m in SHIPPED if m.startswith("ch") or m == "ex2_4_vdv_isothermal"]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def analysis_of(name: str):
     return smcgen.analyze(smcgen.load_model(MODELS / f"{name}.yaml"))
 

@@ -8,8 +8,8 @@ from importlib import resources
 
 import jsonschema
 import pytest
-
 from conftest import MODELS, SHIPPED
+
 from smcgen.cli import main
 
 SCHEMA = json.loads(resources.files("smcgen").joinpath("schemas/analyze.schema.json").read_text())

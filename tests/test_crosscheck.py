@@ -14,11 +14,11 @@ import control
 import numpy as np
 import pytest
 import sympy as sp
+from conftest import NONLINEAR, analysis_of
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import smcgen
-from conftest import NONLINEAR, analysis_of
 
 
 def _numeric_model(an):

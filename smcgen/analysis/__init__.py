@@ -17,8 +17,13 @@ import sympy as sp
 
 from smcgen.analysis.bounds import b_min as compute_b_min
 from smcgen.analysis.lie import first_nonvanishing, relative_degree
-from smcgen.analysis.linear import (adjugate_numerator, is_hurwitz, jacobian_at,
-                                    polynomial_roots, vector_at)
+from smcgen.analysis.linear import (
+    adjugate_numerator,
+    is_hurwitz,
+    jacobian_at,
+    polynomial_roots,
+    vector_at,
+)
 from smcgen.analysis.normal_form import normal_form
 from smcgen.analysis.observer import observer_gains
 from smcgen.analysis.seom import DEFAULT_LAMBDA_S, seom

@@ -16,8 +16,15 @@ from pathlib import Path as FsPath
 import sympy as sp
 
 from smcgen.errors import ModelError
-from smcgen.ir import (ProcessKind, ProcessModel, StateSpace, TFForm, TransferFunction,
-                       UncertainParameter, freeze)
+from smcgen.ir import (
+    ProcessKind,
+    ProcessModel,
+    StateSpace,
+    TFForm,
+    TransferFunction,
+    UncertainParameter,
+    freeze,
+)
 from smcgen.model.expr import FUNCTIONS, ExprError, parse_expr
 from smcgen.model.schema import validate_structure
 from smcgen.model.yamlsafe import Document, format_path, read_yaml
@@ -231,7 +238,8 @@ def _state_space(ctx: _Ctx, data: dict, params: dict, psyms: dict, uncertain: di
     if bad_eq:
         desc = "; ".join(f"d{s}/dt = {rv:.4g} ({rr:.2g} of its largest term)"
                          for s, rv, rr in bad_eq)
-        raise ctx.error(("states", bad_eq[0][0]), f"the operating point is not an equilibrium: {desc}, "
+        raise ctx.error(("states", bad_eq[0][0]),
+                        f"the operating point is not an equilibrium: {desc}, "
                                      f"tolerance {tol:g}; correct the operating values (or the "
                                      "input's) or set equilibrium_tolerance")
 
@@ -333,7 +341,7 @@ def _load(doc: Document) -> ProcessModel:
     for k in data.get("parameters", {}) or {}:
         params[k] = ctx.const(("parameters", k), {**variables, **params}, f"parameter {k}")
     uncertain: dict[str, UncertainParameter] = {}
-    for k, spec in (data.get("uncertain", {}) or {}).items():
+    for k in data.get("uncertain", {}) or {}:
         nom = to_float(ctx.const(("uncertain", k, "nominal"), params, "nominal"))
         lo = to_float(ctx.const(("uncertain", k, "range", 0), params, "range"))
         hi = to_float(ctx.const(("uncertain", k, "range", 1), params, "range"))

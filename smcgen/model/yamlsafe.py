@@ -9,8 +9,8 @@ with a located :class:`~smcgen.errors.ModelError`.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 import re
+from dataclasses import dataclass, field
 from typing import Any
 
 import yaml
