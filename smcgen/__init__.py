@@ -3,7 +3,8 @@
 A process model (YAML) is analysed symbolically (relative degree, normal form,
 zero dynamics, zero polynomials), then a sliding mode controller of the
 chosen scheme of Peng (2004) is synthesized, emitted as C, compiled and
-validated in closed loop.
+validated in closed loop. Heavy modules (SymPy, CasADi) are imported on first
+use, so loading a cached controller stays fast.
 
 Examples
 --------
@@ -19,24 +20,28 @@ Examples
 >>> m.analyze().relative_degree
 1
 """
-from smcgen.errors import (
-                           AnalysisError,
-                           BuildError,
-                           CodegenError,
-                           Location,
-                           ModelError,
-                           SmcgenError,
-                           SynthesisError,
-)
-from smcgen.ir import Analysis, ProcessKind, ProcessModel
-from smcgen.model import load_model_text, load_step_response
-from smcgen.pipeline import analyze, load_model
-
 __version__ = "0.1.0"
 
-__all__ = [
-    "__version__", "load_model", "load_model_text", "load_step_response", "analyze",
-    "ProcessModel", "Analysis", "ProcessKind",
-    "SmcgenError", "ModelError", "AnalysisError", "SynthesisError", "CodegenError",
-    "BuildError", "Location",
-]
+from smcgen.errors import (AnalysisError, BuildError, CodegenError, Location,  # noqa: E402
+                           ModelError, SmcgenError, SynthesisError)
+
+_LAZY = {
+    "load_model": "smcgen.pipeline", "analyze": "smcgen.pipeline",
+    "synthesize": "smcgen.pipeline", "generate": "smcgen.pipeline",
+    "compile": "smcgen.pipeline",
+    "load_model_text": "smcgen.model", "load_step_response": "smcgen.model",
+    "ProcessModel": "smcgen.ir", "Analysis": "smcgen.ir", "ProcessKind": "smcgen.ir",
+    "ControllerLaw": "smcgen.ir",
+    "CompiledController": "smcgen.runtime.loader", "StaleLibraryError": "smcgen.runtime.loader",
+    "simulate": "smcgen.sim", "SimResult": "smcgen.sim",
+}
+
+__all__ = ["__version__", "SmcgenError", "ModelError", "AnalysisError", "SynthesisError",
+           "CodegenError", "BuildError", "Location", *_LAZY]
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'smcgen' has no attribute {name!r}")

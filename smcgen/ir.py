@@ -134,6 +134,7 @@ class ProcessModel:
     identify: str | None
     design_model: TransferFunction | None  # low-order model for the ch. 2 schemes, if given
     lines: Mapping                 # dotted key path -> line number, for messages
+    digest: str = ""               # sha256 of the model file's bytes
 
     def nominal_values(self) -> dict:
         """Parameter symbol -> nominal exact value, uncertain ones included."""
@@ -151,6 +152,11 @@ class ProcessModel:
         """Run the analysis stage; see :func:`smcgen.pipeline.analyze`."""
         from smcgen.pipeline import analyze
         return analyze(self)
+
+    def compile(self, out_dir, **options):
+        """Synthesize, generate, build and load the controller; see :func:`smcgen.pipeline.compile`."""
+        from smcgen.pipeline import compile as compile_
+        return compile_(self, out_dir, **options)
 
 
 @dataclass(frozen=True)
@@ -196,3 +202,50 @@ class Analysis:
     controller: Mapping | None = None  # the controller section with derived values
     recommended_scheme: str | None = None
     notes: tuple = ()
+
+
+@dataclass(frozen=True)
+class StateField:
+    """One array of the generated controller's persistent state (all doubles)."""
+
+    name: str
+    length: int
+    doc: str
+
+
+@dataclass(frozen=True)
+class ControllerLaw:
+    """The output of the synthesis stage: a scheme's equations and constants, in SymPy.
+
+    All expressions are in the deviation states ``x`` with every parameter
+    replaced by its nominal value; the code generator turns ``functions``
+    into C and ``constants`` into ``#define``\\ s. ``step`` names the
+    hand-written C step of the scheme (a template of the code generator).
+    """
+
+    name: str
+    scheme: str
+    x: tuple                       # deviation state symbols
+    u: sp.Symbol
+    functions: Mapping             # CasADi function name -> (inputs, outputs) of SymPy exprs
+    constants: Mapping             # name -> float (sample time, gains, limits, ...)
+    int_constants: Mapping         # name -> int (sizes, indices)
+    arrays: Mapping                # name -> tuple of floats (operating point, ...)
+    state_fields: tuple            # StateField, in struct order
+    measured: tuple                # measured state names, in y order
+    states: tuple
+    input: str
+    operating_point: Mapping       # absolute operating values
+    settings: Mapping              # resolved controller settings, for reports and manifest
+    model_hash: str                # hash of the model file and compile options
+    notes: tuple = ()
+
+
+@dataclass(frozen=True)
+class GeneratedCode:
+    """Emitted sources (in memory, deterministic) and the manifest describing them."""
+
+    name: str
+    files: Mapping                 # file name -> bytes
+    manifest: Mapping
+    content_hash: str

@@ -1,30 +1,189 @@
 """The named pipeline stages, each adding its stage and file context to errors.
 
-``load_model`` (model) -> ``analyze`` (analysis). Later stages (synthesis,
-codegen, build, simulation) are added here as they are implemented.
+``load_model`` (model) -> ``analyze`` (analysis) -> ``synthesize`` (synthesis)
+-> ``generate`` (codegen) -> ``build``/``load`` (runtime). :func:`compile`
+runs them all, and first checks the output folder for a library built from the
+same model file and settings (the *model hash*), so an unchanged model is
+loaded without any symbolic work.
 """
 from __future__ import annotations
 
-from smcgen.analysis import analyze_model
-from smcgen.errors import AnalysisError, SmcgenError
-from smcgen.ir import Analysis, ProcessModel
-from smcgen.model import load_model as _load_model
+import hashlib
+import json
+from pathlib import Path
 
-__all__ = ["load_model", "analyze", "StageError"]
+from smcgen import __version__
+from smcgen.errors import AnalysisError, CodegenError, SynthesisError
+
+__all__ = ["load_model", "analyze", "synthesize", "generate", "compile", "model_hash",
+           "model_hash_of_file"]
+
+_VERSIONS = {"casadi": "3.8.2", "sympy": "1.14.0"}   # pinned in pyproject.toml
 
 
-class StageError(SmcgenError):
-    """An error raised inside a stage, with the stage and model file named."""
-
-
-def load_model(path) -> ProcessModel:
+def load_model(path):
     """Model stage: read and validate a model file (raises ModelError)."""
-    return _load_model(path)
+    from smcgen.model import load_model as _load
+    return _load(path)
 
 
-def analyze(model: ProcessModel) -> Analysis:
+def analyze(model):
     """Analysis stage; an AnalysisError is re-raised with the stage and file as context."""
+    from smcgen.analysis import analyze_model
     try:
         return analyze_model(model)
     except AnalysisError as exc:
         raise AnalysisError(f"stage analysis ({model.where('output')}): {exc}") from exc
+
+
+_FINGERPRINT: list = []
+
+
+def code_fingerprint() -> str:
+    """Hash of smcgen's own sources and templates: a code change invalidates every cache."""
+    if not _FINGERPRINT:
+        root = Path(__file__).resolve().parent
+        h = hashlib.sha256()
+        for p in sorted(root.rglob("*")):
+            if p.suffix in (".py", ".tmpl", ".json") and "__pycache__" not in p.parts:
+                h.update(str(p.relative_to(root)).encode() + b"\0" + p.read_bytes())
+        _FINGERPRINT.append(h.hexdigest())
+    return _FINGERPRINT[0]
+
+
+def _hash(digest: str, overrides) -> str:
+    from smcgen.runtime.build import CFLAGS
+    h = hashlib.sha256()
+    h.update(code_fingerprint().encode())
+    h.update(digest.encode())
+    h.update(json.dumps(overrides or {}, sort_keys=True, default=str).encode())
+    h.update(json.dumps({"smcgen": __version__, **_VERSIONS, "cflags": CFLAGS},
+                        sort_keys=True).encode())
+    return h.hexdigest()[:32]
+
+
+def model_hash(model, overrides=None) -> str:
+    """Hash of the model file, the controller overrides, smcgen/CasADi/SymPy and the flags."""
+    from smcgen.ir import thaw
+    return _hash(model.digest, thaw(overrides) if overrides else None)
+
+
+def model_hash_of_file(path, overrides=None) -> str:
+    """The same hash from the file's bytes alone (no parsing: the cache-hit path)."""
+    with open(path, "rb") as fh:
+        return _hash(hashlib.sha256(fh.read()).hexdigest(), overrides)
+
+
+def synthesize(model_or_analysis, overrides=None):
+    """Synthesis stage: the ControllerLaw of the model's scheme."""
+    from smcgen.ir import Analysis
+    from smcgen.synthesis import synthesize as _synth
+    an = (model_or_analysis if isinstance(model_or_analysis, Analysis)
+          else analyze(model_or_analysis))
+    try:
+        return _synth(an, overrides, model_hash(an.model, overrides))
+    except SynthesisError as exc:
+        raise SynthesisError(f"stage synthesis ({an.model.where('controller')}): {exc}") from exc
+
+
+def generate(law):
+    """Codegen stage: C sources, header and manifest, in memory."""
+    from smcgen.codegen import generate as _gen
+    try:
+        return _gen(law)
+    except CodegenError as exc:
+        raise CodegenError(f"stage codegen ({law.name}): {exc}") from exc
+
+
+def compile(model, out_dir, overrides=None, compiler=None):
+    """Model -> loaded :class:`~smcgen.runtime.CompiledController` in ``out_dir``.
+
+    ``model`` is a ProcessModel or a path. An unchanged model (same model hash)
+    reuses the library already in ``out_dir``.
+    """
+    from smcgen.runtime import build, cached_build, load
+    if isinstance(model, (str, Path)):
+        path = Path(model)
+        name = _model_name(path)
+        if name is not None:
+            hit = cached_build(out_dir, name, model_hash_of_file(path, overrides))
+            if hit is not None:
+                return load(hit)
+        model = load_model(path)
+    hit = cached_build(out_dir, model.name, model_hash(model, overrides))
+    if hit is not None:
+        return load(hit)
+    gen = generate(synthesize(model, overrides))
+    return load(build(gen, out_dir, compiler))
+
+
+def controller_dir(out_dir, name: str, overrides) -> Path:
+    """Build folder of a controller variant: ``out_dir`` itself without overrides."""
+    base = Path(out_dir)
+    if not overrides:
+        return base
+    from smcgen.ir import thaw
+    key = hashlib.sha256(json.dumps(thaw(overrides), sort_keys=True).encode()).hexdigest()[:12]
+    return base / "variants" / f"{name}-{key}"
+
+
+def run_scenario(model, name: str, out_dir, controller: str = "compiled"):
+    """Simulate one scenario: returns (SimResult, metrics dict, controller settings).
+
+    ``controller`` is ``compiled`` (the generated C through ctypes) or ``reference``
+    (the Python reference step).
+    """
+    import numpy as np
+
+    from smcgen.errors import ModelError
+    from smcgen.sim.closed_loop import run_closed_loop
+    from smcgen.sim.metrics import metrics
+    from smcgen.synthesis.plant import plant_for_scenario
+    if name not in model.scenarios:
+        raise ModelError(f"no scenario '{name}'; the model has: "
+                         f"{', '.join(model.scenarios) or 'none'}", None, model.source)
+    sc = model.scenarios[name]
+    overrides = sc.get("controller") or None
+    if controller == "reference":
+        from smcgen.synthesis.reference import ReferenceController
+        law = synthesize(model, overrides)
+        ctrl = ReferenceController(law)
+        settings = dict(law.settings)
+    else:
+        ctrl = compile(model, controller_dir(out_dir, model.name, overrides), overrides)
+        settings = dict(ctrl.manifest["settings"])
+    sp_cfg = sc.get("setpoint", 0.0)
+    value, at = ((sp_cfg, 0.0) if isinstance(sp_cfg, (int, float))
+                 else (sp_cfg["value"], sp_cfg.get("at", 0.0)))
+    if value != 0.0:
+        raise SynthesisError(f"scenario {name}: setpoint changes are not supported by "
+                             f"{settings['scheme']} (a regulator); remove 'setpoint'")
+    plant = plant_for_scenario(model, sc)
+    rate = float(max(abs(complex(p)) for p in analyze(model).linearization.poles))
+    res = run_closed_loop(plant, ctrl, float(settings["sample_time"]), float(sc["horizon"]),
+                          measurement=sc.get("measurement"), fastest_rate=rate,
+                          u_limits=tuple(settings["input_limits"]))
+    met = metrics(res)
+    met["final_abs_error"] = float(np.abs(res.y[-1] - res.r[-1]))
+    return res, met, settings
+
+
+def simulate(model, scenario=None, out_dir="build", controller="compiled"):
+    """Run one scenario (or all) and return ``{name: (SimResult, metrics, settings)}``."""
+    if isinstance(model, (str, Path)):
+        model = load_model(model)
+    names = [scenario] if scenario else list(model.scenarios)
+    return {n: run_scenario(model, n, out_dir, controller) for n in names}
+
+
+def _model_name(path: Path) -> str | None:
+    """The model's ``name:`` by a cheap textual scan (only to locate its cache entry)."""
+    try:
+        with open(path, encoding="utf-8", errors="replace") as fh:
+            for line in fh:
+                if line.startswith("name:"):
+                    value = line.split(":", 1)[1].split("#", 1)[0].strip()
+                    return value if value.replace("_", "").isalnum() else None
+    except OSError:
+        return None
+    return None

@@ -56,3 +56,44 @@ def b_min(a, da, x, op_dev_box: dict, unc_boxes: dict, nominal: dict, seed: int 
             return BMin(-np.inf, over, constant)
         worst = max(worst, float(np.max(np.abs(dv / av))))
     return BMin(1.0 - worst, over, constant)
+
+
+@dataclass(frozen=True)
+class FMax:
+    value: float
+    over: str
+
+
+def f_max(a, b, da, db, x, op_dev_box: dict, unc_boxes: dict, nominal: dict,
+          seed: int = 0) -> FMax:
+    """f_max = sup |Δb − Δa b/a| (3.16) by sampling, then local maximisation from the best.
+
+    Over the uncertain box (corners and samples) and the region (without one, at the
+    operating point only).
+    """
+    from scipy.optimize import minimize
+
+    a = sp.sympify(a).xreplace(nominal)
+    b = sp.sympify(b).xreplace(nominal)
+    unc = sorted((sp.sympify(da).free_symbols | sp.sympify(db).free_symbols) - set(x), key=str)
+    fixed = {k: v for k, v in nominal.items() if k not in unc}
+    expr = sp.sympify(db).xreplace(fixed) - sp.sympify(da).xreplace(fixed) * b / a
+    fun = sp.lambdify(list(x) + unc, expr, "numpy")
+    rng = np.random.default_rng(seed)
+    lows = [op_dev_box.get(xi, (0.0, 0.0))[0] for xi in x] + [unc_boxes.get(s, (0, 0))[0]
+                                                              for s in unc]
+    highs = [op_dev_box.get(xi, (0.0, 0.0))[1] for xi in x] + [unc_boxes.get(s, (0, 0))[1]
+                                                               for s in unc]
+    lows, highs = np.array(lows, float), np.array(highs, float)
+    pts = rng.uniform(lows, highs, size=(_SAMPLES, len(lows)))
+    pts = np.vstack([pts, [np.where(np.array(c), highs, lows)
+                           for c in product([0, 1], repeat=len(lows))]])
+    vals = np.abs(np.broadcast_to(np.asarray(fun(*pts.T), dtype=float), (len(pts),)))
+    vals = np.where(np.isfinite(vals), vals, 0.0)
+    best = float(vals.max())
+    for i in np.argsort(vals)[-5:]:
+        res = minimize(lambda p: -abs(float(fun(*p))), pts[i], method="L-BFGS-B",
+                       bounds=list(zip(lows, highs)))
+        if res.success and np.isfinite(res.fun):
+            best = max(best, -float(res.fun))
+    return FMax(best, "region" if op_dev_box else "operating point")

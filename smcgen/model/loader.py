@@ -11,6 +11,8 @@ references in the controller and scenario sections.
 """
 from __future__ import annotations
 
+import hashlib
+from collections.abc import Mapping
 from pathlib import Path as FsPath
 
 import sympy as sp
@@ -311,7 +313,29 @@ def _check_references(ctx: _Ctx, data: dict, states: list, params: dict, uncerta
                                 f"'{d['state']}' is not a state")
 
 
-def _load(doc: Document) -> ProcessModel:
+def _resolve_scenarios(ctx: _Ctx, data: dict, const_names: dict) -> dict:
+    """Scenario sections with constant expressions (initial values, plant values) as floats."""
+    out = {}
+    for name, sc in (data.get("scenarios") or {}).items():
+        sc = dict(sc)
+        base = ("scenarios", name)
+        if "initial" in sc:
+            sc["initial"] = {k: to_float(ctx.const(base + ("initial", k), const_names,
+                                                   f"initial value of {k}"))
+                             for k in sc["initial"]}
+        if "plant" in sc:
+            plant = {}
+            for k, v in sc["plant"].items():
+                if isinstance(v, Mapping) or k == "transfer_function":
+                    plant[k] = v
+                else:
+                    plant[k] = to_float(ctx.const(base + ("plant", k), const_names, k))
+            sc["plant"] = plant
+        out[name] = sc
+    return out
+
+
+def _load(doc: Document, digest: str) -> ProcessModel:
     validate_structure(doc)
     ctx = _Ctx(doc)
     data = doc.data
@@ -411,6 +435,7 @@ def _load(doc: Document) -> ProcessModel:
     if "design_model" in data:
         design = _transfer_function(ctx, ("design_model", "transfer_function"), params)
     _check_references(ctx, data, states, params, uncertain)
+    scenarios = _resolve_scenarios(ctx, data, const_names)
 
     lines = {format_path(p): info.line for p, info in doc._info.items()}
     return ProcessModel(
@@ -419,9 +444,9 @@ def _load(doc: Document) -> ProcessModel:
         parameters=freeze(params), symbols=freeze(psyms), uncertain=freeze(uncertain),
         state_space=ss, transfer=transfer, delay=delay, input_limits=limits,
         measured=measured, region=freeze(region), controller=freeze(data.get("controller")),
-        scenarios=freeze(data.get("scenarios", {})), identify=data.get("identify"),
+        scenarios=freeze(scenarios), identify=data.get("identify"),
         design_model=design,
-        lines=freeze(lines))
+        lines=freeze(lines), digest=digest)
 
 
 def load_model_text(data: bytes | str, file: str = "<string>") -> ProcessModel:
@@ -443,7 +468,7 @@ def load_model_text(data: bytes | str, file: str = "<string>") -> ProcessModel:
     (True, (1,))
     """
     raw = data.encode("utf-8") if isinstance(data, str) else data
-    return _load(read_yaml(raw, file))
+    return _load(read_yaml(raw, file), hashlib.sha256(raw).hexdigest())
 
 
 def load_model(path) -> ProcessModel:
@@ -460,4 +485,4 @@ def load_model(path) -> ProcessModel:
             raw = fh.read(2 * (1 << 20) + 1)
     except OSError as exc:
         raise ModelError(f"cannot read model file: {exc.strerror}", None, str(p)) from None
-    return _load(read_yaml(raw, str(path)))
+    return _load(read_yaml(raw, str(path)), hashlib.sha256(raw).hexdigest())

@@ -1,0 +1,151 @@
+"""Code generation stage: :class:`~smcgen.ir.ControllerLaw` -> :class:`~smcgen.ir.GeneratedCode`.
+
+CasADi generates C for the numeric functions of the law (``NAME_law``,
+``NAME_pred``: an RK4 step unrolled in SX, with common-subexpression
+elimination); a hand-written template (package data) holds the persistent
+state and the step of the scheme, and exposes the embedding contract of the
+SPEC. Output is produced in memory and is deterministic: no timestamps, no
+paths, floats printed with ``repr`` (exact round trip).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import tempfile
+from importlib import resources
+from pathlib import Path
+from string import Template
+
+import casadi as ca
+import sympy as sp
+
+from smcgen import __version__
+from smcgen.codegen.casadi_bridge import to_casadi
+from smcgen.errors import CodegenError
+from smcgen.ir import ControllerLaw, GeneratedCode, thaw
+
+__all__ = ["generate", "TEMPLATES"]
+
+TEMPLATES = {"adaptive_smc": "adaptive_smc.c.tmpl"}
+
+
+def _template(name: str) -> Template:
+    text = resources.files("smcgen.codegen").joinpath("templates", name).read_text("utf-8")
+    return Template(text)
+
+
+def _f(v: float) -> str:
+    r = repr(float(v))
+    return r if ("." in r or "e" in r or "n" in r) else r + ".0"
+
+
+def _casadi_functions(law: ControllerLaw) -> list:
+    funcs = []
+    for fname, spec in law.functions.items():
+        full = f"{law.name}_{fname}"
+        if spec["kind"] == "expr":
+            syms = [list(v) if isinstance(v, (list, tuple)) else [v] for v in spec["inputs"]]
+            ins = [ca.SX.sym(f"in{i}", len(s)) for i, s in enumerate(syms)]
+            table = {s: ins[i][j] for i, group in enumerate(syms) for j, s in enumerate(group)}
+            cache: dict = {}
+            outs = [to_casadi(e, table, cache) for e in spec["outputs"]]
+            outs = ca.cse([ca.vertcat(*outs)])
+            funcs.append(ca.Function(full, ins, outs))
+        elif spec["kind"] == "rk4":
+            xs = list(spec["x"])
+            X = ca.SX.sym("x", len(xs))
+            U = ca.SX.sym("u")
+            table = {s: X[j] for j, s in enumerate(xs)}
+            table[spec["u"]] = U
+            rhs = ca.vertcat(*[to_casadi(e, table, {}) for e in spec["rhs"]])
+            fdyn = ca.Function("dyn", [X, U], [rhs])
+            h = float(spec["h"])
+            x = X
+            for _ in range(int(spec["steps"])):
+                k1 = fdyn(x, U)
+                k2 = fdyn(x + 0.5 * h * k1, U)
+                k3 = fdyn(x + 0.5 * h * k2, U)
+                k4 = fdyn(x + h * k3, U)
+                x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            funcs.append(ca.Function(full, [X, U], ca.cse([x])))
+        else:  # pragma: no cover - synthesis only emits the kinds above
+            raise CodegenError(f"unknown function kind {spec['kind']}")
+    return funcs
+
+
+def _doc_lines(items) -> str:
+    return "\n".join(f" *   {line}" for line in items)
+
+
+def generate(law: ControllerLaw) -> GeneratedCode:
+    """Emit ``NAME.h``, ``NAME.c``, ``NAME_casadi.c`` and the manifest for ``law``."""
+    name = law.name
+    if law.scheme not in TEMPLATES:
+        raise CodegenError(f"no C template for scheme {law.scheme}")
+    funcs = _casadi_functions(law)
+    with tempfile.TemporaryDirectory() as tmp:
+        cg = ca.CodeGenerator(f"{name}_casadi.c", {"with_header": False, "verbose": False})
+        for fn in funcs:
+            cg.add(fn)
+        cg.generate(str(Path(tmp)) + "/")
+        casadi_c = (Path(tmp) / f"{name}_casadi.c").read_bytes()
+    sizes = {}
+    for fn in funcs:
+        key = fn.name()[len(name) + 1:].upper()
+        sizes.update({f"{key}_SZ_ARG": max(1, fn.sz_arg()), f"{key}_SZ_RES": max(1, fn.sz_res()),
+                      f"{key}_SZ_IW": max(1, fn.sz_iw()), f"{key}_SZ_W": max(1, fn.sz_w())})
+    ic = dict(law.int_constants)
+    consts = [f"#define {k} {_f(v)}" for k, v in law.constants.items()]
+    consts += [f"#define {k} {int(v)}" for k, v in ic.items()
+               if k not in ("NX", "NY", "NU", "NBUF")]
+    lo, hi = law.constants["ULO"], law.constants["UHI"]
+    uop = law.constants["UOP"]
+    version_string = f"smcgen {__version__} {name} {law.model_hash}"
+    fields = [f"    double {f.name}[{f.length}];  /* {f.doc.replace('NAME', name)} */"
+              for f in law.state_fields]
+    state_doc = [f"{f.name}[{f.length}]: {f.doc.replace('NAME', name)}" for f in law.state_fields]
+    state_doc.append("head, status: ring-buffer index, status bits of the last step")
+    y_doc = [f"y[{j}] = {m} (operating value {law.operating_point[m]!r})"
+             for j, m in enumerate(law.measured)]
+    subst = {
+        "NAME": name, "SCHEME": law.scheme, "VERSION": __version__, "HASH": law.model_hash,
+        "TITLE": str(law.settings.get("title", name)), "TIME_UNIT":
+        str(law.settings.get("time_unit", "time units")),
+        "INPUT": law.input, "U_ABS_LO": _f(uop + lo), "U_ABS_HI": _f(uop + hi),
+        "Y_DOC": _doc_lines(y_doc), "STATE_DOC": _doc_lines(state_doc),
+        "GUARD": f"SMCGEN_{name.upper()}_H", "FIELDS": "\n".join(fields),
+        "NX": ic["NX"], "NY": ic["NY"], "NU": ic["NU"], "NBUF": ic["NBUF"],
+        "TS": _f(law.constants["TS"]), "CONSTANTS": "\n".join(consts),
+        "XOP": ", ".join(_f(v) for v in law.arrays["XOP"]),
+        "YMAX": ", ".join(_f(v) for v in law.arrays["YMAX"]),
+        "MEAS_IDX": ", ".join(str(int(v)) for v in law.arrays["MEAS_IDX"]),
+        "VERSION_STRING": version_string, **sizes,
+    }
+    try:
+        header = _template("controller.h.tmpl").substitute(subst)
+        source = _template(TEMPLATES[law.scheme]).substitute(subst)
+    except KeyError as exc:  # pragma: no cover - template and emitter out of step
+        raise CodegenError(f"template placeholder {exc} has no value") from None
+    files = {f"{name}.h": header.encode(), f"{name}.c": source.encode(),
+             f"{name}_casadi.c": casadi_c}
+    digest = hashlib.sha256()
+    for fname in sorted(files):
+        digest.update(fname.encode() + b"\0" + files[fname] + b"\0")
+    content_hash = digest.hexdigest()
+    manifest = {
+        "smcgen": __version__, "name": name, "scheme": law.scheme,
+        "model_hash": law.model_hash, "content_hash": content_hash,
+        "versions": {"casadi": ca.__version__, "sympy": sp.__version__},
+        "version_string": version_string,
+        "sizes": {"NX": ic["NX"], "NY": ic["NY"], "NU": ic["NU"], "NBUF": ic["NBUF"]},
+        "state_fields": [{"name": f.name, "length": f.length, "doc": f.doc}
+                         for f in law.state_fields],
+        "measured": list(law.measured), "states": list(law.states), "input": law.input,
+        "operating_point": dict(law.operating_point),
+        "settings": thaw(law.settings),
+        "constants": dict(law.constants), "int_constants": ic,
+        "files": sorted(files),
+    }
+    files[f"{name}.manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True)
+                                      + "\n").encode()
+    return GeneratedCode(name, files, manifest, content_hash)

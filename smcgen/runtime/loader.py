@@ -1,0 +1,131 @@
+"""Load a built controller library with ctypes -> :class:`CompiledController`.
+
+Every symbol gets its argtypes/restype; the library's version string (smcgen
+version, model name, model hash) must equal the manifest's, or the library is
+refused (:class:`StaleLibraryError`). ``step`` passes integer addresses of
+preallocated buffers, the cheapest ctypes call.
+"""
+from __future__ import annotations
+
+import ctypes
+import shutil
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+
+from smcgen.errors import SmcgenError
+from smcgen.runtime.build import BuiltLibrary
+
+__all__ = ["CompiledController", "StaleLibraryError", "load"]
+
+# dlopen() returns an already-loaded object for a path it has seen, so a rebuilt
+# libNAME.so at the same path is loaded from a copy named after its content hash.
+_LOADED: dict[str, str] = {}
+
+
+class StaleLibraryError(SmcgenError):
+    """The library does not belong to this model/manifest (hash or version mismatch)."""
+
+
+def _struct_type(name: str, fields: list) -> type:
+    layout = [(f["name"], ctypes.c_double * int(f["length"])) for f in fields]
+    layout += [("head", ctypes.c_int), ("status", ctypes.c_int)]
+    return type(f"{name}_state", (ctypes.Structure,), {"_fields_": layout})
+
+
+class CompiledController:
+    """A loaded generated controller: ``step(y) -> u``, ``reset()``, ``state``, ``status``."""
+
+    def __init__(self, built: BuiltLibrary):
+        man = built.manifest
+        self.name = built.name
+        self.manifest = MappingProxyType(dict(man))
+        path = str(built.library)
+        content = man.get("built_hash", "")
+        if _LOADED.get(path, content) != content:
+            copy = built.directory / f".lib{self.name}.{content[:16]}.so"
+            if not copy.exists():
+                shutil.copyfile(path, copy)
+            path = str(copy)
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError as exc:
+            raise StaleLibraryError(f"cannot load {path}: {exc}") from None
+        _LOADED.setdefault(str(built.library), content)
+        n = self.name
+        try:
+            self._init = getattr(lib, f"{n}_init")
+            self._step = getattr(lib, f"{n}_step")
+            version = getattr(lib, f"{n}_version")
+            size = getattr(lib, f"{n}_state_size")
+        except AttributeError as exc:
+            raise StaleLibraryError(f"{path} is not the library of model {n}: {exc}") from None
+        self._init.argtypes = [ctypes.c_void_p]
+        self._init.restype = ctypes.c_int
+        self._step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+        self._step.restype = ctypes.c_int
+        version.argtypes = []
+        version.restype = ctypes.c_char_p
+        size.argtypes = []
+        size.restype = ctypes.c_int
+        got = version().decode()
+        if got != man["version_string"]:
+            raise StaleLibraryError(f"{path} reports '{got}' but the manifest expects "
+                                    f"'{man['version_string']}': the library is stale or from "
+                                    "another model; recompile")
+        self._lib = lib
+        self._struct = _struct_type(n, man["state_fields"])()
+        if ctypes.sizeof(self._struct) != size():
+            raise StaleLibraryError(f"state layout of {path} does not match its manifest")
+        sizes = man["sizes"]
+        self.ny, self.nu = int(sizes["NY"]), int(sizes["NU"])
+        self._y = (ctypes.c_double * self.ny)()
+        self._u = (ctypes.c_double * self.nu)()
+        self._sp = ctypes.addressof(self._struct)
+        self._yp = ctypes.addressof(self._y)
+        self._up = ctypes.addressof(self._u)
+        self.status = 0
+        self.reset()
+
+    @property
+    def library(self):
+        """The ctypes library (for callers that drive the C functions directly)."""
+        return self._lib
+
+    @property
+    def state_address(self) -> int:
+        return self._sp
+
+    def reset(self) -> None:
+        """``NAME_init``: back to the operating point."""
+        self._init(self._sp)
+        self.status = 0
+
+    def step(self, y) -> float:
+        """One sample: measured values (absolute units, manifest order) -> input (absolute)."""
+        buf = self._y
+        for i in range(self.ny):
+            buf[i] = y[i]
+        self.status = self._step(self._sp, self._yp, self._up)
+        return self._u[0]
+
+    @property
+    def state(self):
+        """Read-only views of the persistent state arrays (they follow later steps)."""
+        out = {}
+        for fname, _ in self._struct._fields_:
+            arr = np.ctypeslib.as_array(getattr(self._struct, fname)) if fname not in (
+                "head", "status") else None
+            if arr is not None:
+                arr = arr.view()
+                arr.flags.writeable = False
+                out[fname] = arr
+        out["head"] = self._struct.head
+        out["status"] = self._struct.status
+        return MappingProxyType(out)
+
+
+def load(built: BuiltLibrary) -> CompiledController:
+    """Load and check a built library."""
+    return CompiledController(built)

@@ -1,0 +1,135 @@
+"""Closed-loop simulation: true plant + sampled controller, zero-order hold, input delay.
+
+In: :class:`~smcgen.synthesis.plant.PlantFunctions`, a controller object with
+``step(y) -> u`` (the compiled library or the Python reference), the sample
+time and the scenario. Out: :class:`SimResult` on the sample grid.
+
+The controller is called at t_k = k T_s with the measured states (absolute,
+plus the scenario's offset and seeded noise); its command is held over the
+sample and reaches the plant θ later. The plant is integrated with RK4 on
+sub-intervals that split each sample where the delayed input or a disturbance
+switches, so every piece has a smooth right-hand side (validated against SciPy's
+Radau in the tests).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["SimResult", "run_closed_loop", "rk4_interval", "PLANT_STEP_BOUND"]
+
+#: Plant RK4 sub-steps keep (step) x (fastest linear rate) below this bound.
+PLANT_STEP_BOUND = 0.02
+
+
+@dataclass(frozen=True)
+class SimResult:
+    t: np.ndarray         # sample times
+    x: np.ndarray         # true deviation states at t (N x n)
+    y: np.ndarray         # true output h(x) (deviation)
+    u: np.ndarray         # command (deviation) decided at t
+    r: np.ndarray         # setpoint (deviation)
+    status: np.ndarray    # controller status bits per sample
+    delta: np.ndarray     # sliding variable reported by the controller
+    k_hat: np.ndarray     # adaptive gain reported by the controller
+    sample_time: float
+    u_limits: tuple
+
+
+def rk4_interval(rhs, x, u, t0, t1, d, hmax):
+    """Integrate dx/dt = rhs(x, u) + d from t0 to t1 with RK4 steps of at most ``hmax``."""
+    span = t1 - t0
+    if span <= 0:
+        return x
+    n = max(1, math.ceil(span / hmax - 1e-9))
+    h = span / n
+    for _ in range(n):
+        k1 = rhs(x, u) + d
+        k2 = rhs(x + 0.5 * h * k1, u) + d
+        k3 = rhs(x + 0.5 * h * k2, u) + d
+        k4 = rhs(x + h * k3, u) + d
+        x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
+
+
+def _state_value(st, key):
+    v = st.get(key, 0.0) if hasattr(st, "get") else 0.0
+    return float(np.asarray(v).ravel()[0]) if np.size(v) else 0.0
+
+
+def run_closed_loop(plant, controller, ts: float, horizon: float, *, setpoint: float = 0.0,
+                    setpoint_at: float = 0.0, measurement=None, fastest_rate: float = 1.0,
+                    u_limits=(-math.inf, math.inf), u_sequence=None) -> SimResult:
+    """Simulate one scenario (see module docstring).
+
+    ``u_sequence`` replays given commands instead of calling a controller (used to
+    validate the integrator against SciPy under the same input).
+    """
+    n_steps = int(round(horizon / ts))
+    n = len(plant.x0)
+    meas = measurement or {}
+    offset = float(meas.get("offset", 0.0))
+    off_from = float(meas.get("from", 0.0))
+    noise = float(meas.get("noise_std", 0.0))
+    rng = np.random.default_rng(meas.get("seed", 0))
+    hmax = min(ts, PLANT_STEP_BOUND / max(fastest_rate, 1e-12))
+    theta = plant.delay
+    m = int(math.floor(theta / ts + 1e-9))
+    rem = theta - m * ts
+    if rem < 1e-9 * ts:
+        rem = 0.0
+    t = np.arange(n_steps) * ts
+    X = np.zeros((n_steps, n))
+    Y = np.zeros(n_steps)
+    U = np.zeros(n_steps)
+    R = np.where(t >= setpoint_at, setpoint, 0.0)
+    S = np.zeros(n_steps, dtype=np.int64)
+    D = np.zeros(n_steps)
+    K = np.zeros(n_steps)
+    x = plant.x0.astype(float).copy()
+    meas_idx = list(plant.measured_idx)
+    dist = plant.disturbances
+
+    def applied(j):
+        return U[j] if j >= 0 else 0.0
+
+    def dvec(tm):
+        d = np.zeros(n)
+        for idx, val, start in dist:
+            if tm >= start - 1e-12:
+                d[idx] += val
+        return d
+
+    for k in range(n_steps):
+        tk = t[k]
+        X[k] = x
+        Y[k] = plant.output(x)
+        if u_sequence is not None:
+            U[k] = float(u_sequence[k])
+        else:
+            yv = plant.operating_point[meas_idx] + x[meas_idx]
+            if offset and tk >= off_from - 1e-12:
+                yv = yv + offset
+            if noise:
+                yv = yv + rng.normal(0.0, noise, size=len(meas_idx))
+            U[k] = controller.step(yv) - plant.input_op
+            S[k] = controller.status
+            st = controller.state
+            D[k] = _state_value(st, "delta")
+            K[k] = _state_value(st, "k_hat")
+        # breakpoints inside [tk, tk+ts): delayed-input switch and disturbance starts
+        t1 = tk + ts
+        cuts = {tk, t1}
+        if rem > 0:
+            cuts.add(tk + rem)
+        for _, _, start in dist:
+            if tk < start < t1:
+                cuts.add(start)
+        pts = sorted(cuts)
+        for a, b in zip(pts[:-1], pts[1:]):
+            mid = 0.5 * (a + b)
+            j = int(math.floor((mid - theta) / ts + 1e-12))
+            x = rk4_interval(plant.rhs, x, applied(j), a, b, dvec(mid), hmax)
+    return SimResult(t, X, Y, U, R, S, D, K, ts, tuple(u_limits))

@@ -1,0 +1,21 @@
+"""Synthesis stage: :class:`~smcgen.ir.Analysis` -> :class:`~smcgen.ir.ControllerLaw` per scheme."""
+from smcgen.errors import SynthesisError
+from smcgen.synthesis.adaptive import synthesize_adaptive
+
+__all__ = ["synthesize", "SCHEMES"]
+
+SCHEMES = {"adaptive_smc": synthesize_adaptive}
+
+
+def synthesize(an, overrides=None, model_hash: str = ""):
+    """Synthesize the controller of the model's scheme (``controller.scheme``)."""
+    from dataclasses import replace
+    ctrl = an.model.controller
+    if ctrl is None:
+        raise SynthesisError("the model has no controller section; add 'controller: {scheme: "
+                             "...}'")
+    scheme = (overrides or {}).get("scheme", ctrl["scheme"])
+    if scheme not in SCHEMES:
+        raise SynthesisError(f"scheme {scheme} is not implemented yet (available: "
+                             f"{', '.join(sorted(SCHEMES))})")
+    return replace(SCHEMES[scheme](an, overrides), model_hash=model_hash)

@@ -1,0 +1,94 @@
+"""The "true" plant of a scenario as plain numeric functions (model-format §4).
+
+In: a state-space :class:`~smcgen.ir.ProcessModel` and one scenario section.
+Out: :class:`PlantFunctions` (NumPy callables, no SymPy), for the simulator.
+
+Parameter overrides in ``plant:`` change the physics: f_p(x) = F(X_op + x; p_true)
+− r, with r the residual of the printed operating point at nominal parameters,
+so the plant's equilibrium moves. With ``hold_operating_point: true`` the change
+is applied to the deviation model, f_p(x) = F(X_op + x; p_true) − F(X_op; p_true),
+so the origin stays an equilibrium (the thesis's reading). Uncertain parameters
+take their scenario values (default: nominal) in Δf and Δg.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+import sympy as sp
+
+from smcgen.errors import ModelError
+from smcgen.ir import ProcessModel
+
+__all__ = ["PlantFunctions", "plant_for_scenario"]
+
+
+@dataclass(frozen=True)
+class PlantFunctions:
+    states: tuple
+    measured_idx: tuple
+    operating_point: np.ndarray     # absolute operating values of the states
+    input_op: float
+    rhs: Callable                   # (x, u) -> dx/dt, deviation units, true plant
+    output: Callable                # x -> h(x), deviation units
+    delay: float                    # true input delay
+    disturbances: tuple             # (state index, value, from)
+    x0: np.ndarray                  # initial deviation state
+    equilibrium_shift: np.ndarray   # f_p(0): non-zero when the physics moved the equilibrium
+
+
+def _true_values(model: ProcessModel, scenario) -> dict:
+    values = model.nominal_values()
+    for key, v in (scenario.get("plant") or {}).items():
+        if key in ("delay", "transfer_function"):
+            continue
+        sym = model.symbols[key]
+        if isinstance(v, Mapping):
+            values[sym] = values[sym] * sp.nsimplify(v["scale"], rational=True)
+        else:
+            values[sym] = sp.nsimplify(v, rational=True)
+    return values
+
+
+def plant_for_scenario(model: ProcessModel, scenario) -> PlantFunctions:
+    """Numeric true plant of ``scenario`` (see module docstring)."""
+    ss = model.state_space
+    if ss is None:
+        raise ModelError("closed-loop simulation of transfer-function processes is not "
+                         "available yet", None, model.source)
+    values = _true_values(model, scenario)
+    x = list(ss.x)
+    zero = {xi: sp.S.Zero for xi in x}
+    f = [sp.sympify(e).xreplace(values) for e in ss.f]
+    if scenario.get("hold_operating_point"):
+        f = [e - e.xreplace(zero) for e in f]
+    g = [sp.sympify(e).xreplace(values) for e in ss.g]
+    df = [sp.sympify(e).xreplace(values) for e in ss.df]
+    dg = [sp.sympify(e).xreplace(values) for e in ss.dg]
+    drift = [fi + dfi for fi, dfi in zip(f, df)]
+    gain = [gi + dgi for gi, dgi in zip(g, dg)]
+    fd = sp.lambdify([x], drift, "math")
+    fg = sp.lambdify([x], gain, "math")
+    fh = sp.lambdify([x], sp.sympify(ss.h).xreplace(values), "math")
+
+    def rhs(xv, uv):
+        a = fd(xv)
+        b = fg(xv)
+        return np.array([ai + bi * uv for ai, bi in zip(a, b)])
+
+    op = np.array([ss.operating_point[s] for s in ss.states])
+    init = scenario.get("initial") or {}
+    x0 = np.array([init.get(s, ss.operating_point[s]) for s in ss.states]) - op
+    dist = []
+    for d in scenario.get("disturbances") or []:
+        if "state" in d:
+            dist.append((list(ss.states).index(d["state"]), float(d["value"]),
+                         float(d.get("from", 0.0))))
+    delay = float((scenario.get("plant") or {}).get("delay", model.delay))
+    shift = np.array([float(sp.sympify(e).xreplace(zero).evalf(20)) for e in f])
+    return PlantFunctions(tuple(ss.states), tuple(list(ss.states).index(m) for m in
+                                                  model.measured), op,
+                          float(ss.operating_point[ss.input]), rhs,
+                          lambda xv: float(fh(list(xv))), delay, tuple(dist), x0, shift)

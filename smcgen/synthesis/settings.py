@@ -1,0 +1,41 @@
+"""Controller settings: the model's controller section merged with overrides, defaults filled.
+
+A scenario's ``controller:`` overrides (model-format §4) are merged key by key
+into the model's section; a ``null`` removes a setting (``predictor: null``
+runs without predictor). Defaults are documented here and in
+docs/decisions.md; ``smcgen analyze`` prints the values used.
+"""
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+
+from smcgen.ir import thaw
+
+__all__ = ["merge_settings", "ADAPTIVE_DEFAULTS"]
+
+#: Defaults of ``adaptive_smc`` (thesis ch. 3 values).
+ADAPTIVE_DEFAULTS = {
+    "beta": 0.05,                       # boundary layer (3.19), Fig. 3.2
+    "gain": {"k0": 1.0, "gamma": 1.0},  # k̂(0), γ̃ (3.15)
+}
+
+
+def merge_settings(base: Mapping | None, overrides: Mapping | None) -> dict:
+    """Deep-merge ``overrides`` into ``base``; a None value deletes the key.
+
+    Examples
+    --------
+    >>> merge_settings({"a": 1, "p": {"delay": 0.5}, "g": {"k0": 1}},
+    ...                {"p": None, "g": {"gamma": 2}})
+    {'a': 1, 'g': {'k0': 1, 'gamma': 2}}
+    """
+    out = copy.deepcopy(thaw(base) if base is not None else {})
+    for k, v in (thaw(overrides) if overrides else {}).items():
+        if v is None:
+            out.pop(k, None)
+        elif isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = merge_settings(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
