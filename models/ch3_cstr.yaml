@@ -124,3 +124,20 @@ scenarios:
     horizon: 60
     initial: {x1: x1_op + 0.4, x2: x2_op + 0.8}
     controller: {predictor: {delay: 0.55}}
+  # The thesis beta = 0.05 leaves an offset of ~0.02 after a physical parameter change
+  # (boundary layer, no integral action); beta = 0.01 brings it under 0.01 without
+  # chattering (beta = 0.005 chatters: TV(u) > 4000). See docs/decisions.md.
+  params_plus25_beta001:
+    title: Da, phi, B +25 % (physical), beta = 0.01
+    figure: "3.4"
+    horizon: 60
+    initial: {x1: x1_op + 0.4, x2: x2_op + 0.8}
+    plant: {Da: {scale: 1.25}, phi: {scale: 1.25}, B: {scale: 1.25}}
+    controller: {beta: 0.01}
+  params_minus25_beta001:
+    title: Da, phi, B -25 % (physical), beta = 0.01
+    figure: "3.4"
+    horizon: 60
+    initial: {x1: x1_op + 0.4, x2: x2_op + 0.8}
+    plant: {Da: {scale: 0.75}, phi: {scale: 0.75}, B: {scale: 0.75}}
+    controller: {beta: 0.01}

@@ -8,6 +8,7 @@ preallocated buffers, the cheapest ctypes call.
 from __future__ import annotations
 
 import ctypes
+import hashlib
 import shutil
 from pathlib import Path
 from types import MappingProxyType
@@ -42,7 +43,10 @@ class CompiledController:
         self.name = built.name
         self.manifest = MappingProxyType(dict(man))
         path = str(built.library)
-        content = man.get("built_hash", "")
+        try:
+            content = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+        except OSError as exc:
+            raise StaleLibraryError(f"cannot read {path}: {exc.strerror}") from None
         if _LOADED.get(path, content) != content:
             copy = built.directory / f".lib{self.name}.{content[:16]}.so"
             if not copy.exists():

@@ -68,7 +68,7 @@ def sliding_coefficients(spec: Mapping | None, rho: int) -> tuple:
         c1, c2 = optimal_sliding_coefficients(spec["Q"])
         return (c1 / c2, 1.0)
     if "c" not in spec:
-        return tuple(float(v) for v in np.poly([-1.0] * (rho - 1))[::-1])
+        return tuple(float(v) for v in np.atleast_1d(np.poly([-1.0] * (rho - 1)))[::-1])
     c = [float(v) for v in spec["c"]]
     if len(c) == rho and c[-1] == 1.0:
         c = c[:-1]
