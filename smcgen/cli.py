@@ -11,7 +11,7 @@ import sys
 import traceback
 
 from smcgen import __version__
-from smcgen.errors import AnalysisError, ModelError, SmcgenError
+from smcgen.errors import AnalysisError, ModelError, SmcgenError, SynthesisError
 
 __all__ = ["main"]
 
@@ -30,7 +30,41 @@ def _parser() -> argparse.ArgumentParser:
                    help="print the analysis as JSON (model-format.md §6)")
     a.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show tracebacks on errors")
+    c = sub.add_parser("compile", help="synthesize the controller, generate C, build and load it")
+    c.add_argument("model", help="model file with a controller section")
+    c.add_argument("-o", "--out", help="output folder (default: build/NAME)")
+    c.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show tracebacks on errors")
+    s = sub.add_parser("simulate", help="closed-loop scenarios: plots, metrics, report")
+    s.add_argument("model", help="model file with controller and scenarios")
+    s.add_argument("--scenario", help="run only this scenario")
+    s.add_argument("--out", help="report folder (default: reports/NAME)")
+    s.add_argument("--controller", choices=["compiled", "reference"], default="compiled",
+                   help="the generated C (default) or the Python reference step")
+    s.add_argument("--json", action="store_true",
+                   help="print the metrics as JSON (model-format.md §8)")
+    s.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show tracebacks on errors")
+    g = sub.add_parser("regenerate", help="emit the C of every shipped model into generated/")
+    g.add_argument("--models", default="models", help="folder of model files (default: models)")
+    g.add_argument("--out", default="generated", help="output folder (default: generated)")
+    g.add_argument("--check", action="store_true",
+                   help="write nothing; exit 1 if any generated folder is stale")
+    g.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show tracebacks on errors")
     return p
+
+
+def _regenerate(args) -> int:
+    from smcgen.pipeline import regenerate
+    rows = regenerate(args.models, args.out, check=args.check)
+    for name, status in rows:
+        print(f"{name:28s} {status}")
+    stale = [n for n, s in rows if s == "stale"]
+    if stale:
+        print(f"stale: {', '.join(stale)}; run `smcgen regenerate`", file=sys.stderr)
+        return 1
+    return 0
 
 
 def _analyze(args) -> int:
@@ -44,13 +78,58 @@ def _analyze(args) -> int:
     return 0
 
 
+def _compile(args) -> int:
+    from pathlib import Path
+
+    from smcgen.pipeline import _model_name, compile
+    name = _model_name(Path(args.model)) or "model"
+    out = Path(args.out) if args.out else Path("build") / name
+    ctrl = compile(args.model, out)
+    man = ctrl.manifest
+    for fname in man["files"] + [f"{ctrl.name}.manifest.json"]:
+        print(f"wrote {out / fname}")
+    print(f"library {out / ('lib' + ctrl.name + '.so')}")
+    print(f"{man['version_string']} ({man['scheme']}, NY={man['sizes']['NY']}, "
+          f"NU={man['sizes']['NU']})")
+    return 0
+
+
+def _simulate(args) -> int:
+    from pathlib import Path
+
+    from smcgen.pipeline import load_model, simulate
+    from smcgen.sim.report import METRIC_KEYS, write_report
+    model = load_model(args.model)
+    out = Path(args.out) if args.out else Path("reports") / model.name
+    results = simulate(model, args.scenario, out / "build", args.controller)
+    ss = model.state_space
+    rep = write_report(out, title=model.title, time_unit=model.time_unit,
+                       output=str(ss.h) if ss is not None else "y",
+                       input_name=ss.input if ss is not None else "u",
+                       input_op=ss.operating_point[ss.input] if ss is not None else 0.0,
+                       results=results, scenarios=model.scenarios)
+    if args.json:
+        sys.stdout.write(json.dumps(rep["json"], indent=2, allow_nan=False) + "\n")
+        return 0
+    head = f"{'scenario':24s}" + "".join(f"{k:>15s}" for k in METRIC_KEYS) + "  flags"
+    print(head)
+    for name, (_, met, _) in results.items():
+        cells = "".join(f"{'—' if met[k] is None else format(met[k], '.4g'):>15s}"
+                        for k in METRIC_KEYS)
+        print(f"{name:24s}{cells}  {met['status_flags']}")
+    for f in rep["files"]:
+        print(f"wrote {f}")
+    return 0
+
+
 def main(argv=None) -> int:
     """Entry point of the ``smcgen`` console script."""
     args = _parser().parse_args(argv)
     try:
-        return {"analyze": _analyze}[args.command](args)
-    except (ModelError, AnalysisError) as exc:
-        # the model file is invalid, or describes a process the method cannot handle
+        return {"analyze": _analyze, "compile": _compile, "simulate": _simulate,
+                "regenerate": _regenerate}[args.command](args)
+    except (ModelError, AnalysisError, SynthesisError) as exc:
+        # the model file is invalid, or asks for something the method cannot do
         if args.debug:
             traceback.print_exc()
         print(f"smcgen: error: {exc}", file=sys.stderr)

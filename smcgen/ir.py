@@ -10,9 +10,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import Enum
 from types import MappingProxyType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import sympy as sp
+if TYPE_CHECKING:  # SymPy is imported lazily: loading a cached controller must stay fast
+    import sympy as sp
 
 __all__ = [
     "ProcessKind", "TFForm", "UncertainParameter", "TransferFunction", "StateSpace",
@@ -138,6 +139,7 @@ class ProcessModel:
 
     def nominal_values(self) -> dict:
         """Parameter symbol -> nominal exact value, uncertain ones included."""
+        import sympy as sp
         out = {self.symbols[k]: v for k, v in self.parameters.items()}
         for k, p in self.uncertain.items():
             out[self.symbols[k]] = sp.nsimplify(p.nominal, rational=True)

@@ -39,14 +39,22 @@ def analyze(model):
 _FINGERPRINT: list = []
 
 
+#: Parts of smcgen whose code determines the emitted C (the CLI, simulator and
+#: reports do not): a change to any of them invalidates cached and generated code.
+_CODE_PARTS = ("model", "analysis", "synthesis", "codegen", "ir.py", "symbolic.py",
+               "runtime/build.py")
+
+
 def code_fingerprint() -> str:
-    """Hash of smcgen's own sources and templates: a code change invalidates every cache."""
+    """Hash of the smcgen sources and templates that determine the generated code."""
     if not _FINGERPRINT:
         root = Path(__file__).resolve().parent
         h = hashlib.sha256()
         for p in sorted(root.rglob("*")):
-            if p.suffix in (".py", ".tmpl", ".json") and "__pycache__" not in p.parts:
-                h.update(str(p.relative_to(root)).encode() + b"\0" + p.read_bytes())
+            rel = p.relative_to(root).as_posix()
+            if (p.suffix in (".py", ".tmpl") and "__pycache__" not in p.parts
+                    and any(rel == part or rel.startswith(part + "/") for part in _CODE_PARTS)):
+                h.update(rel.encode() + b"\0" + p.read_bytes())
         _FINGERPRINT.append(h.hexdigest())
     return _FINGERPRINT[0]
 
@@ -174,6 +182,42 @@ def simulate(model, scenario=None, out_dir="build", controller="compiled"):
         model = load_model(model)
     names = [scenario] if scenario else list(model.scenarios)
     return {n: run_scenario(model, n, out_dir, controller) for n in names}
+
+
+def regenerate(models_dir="models", generated_dir="generated", check=False) -> list:
+    """Emit the C of every model in ``models_dir`` whose scheme is implemented.
+
+    Writes ``generated_dir/NAME/`` (sources, header, manifest; no binary). With
+    ``check``, writes nothing and reports which folders differ from what would be
+    emitted. Returns ``[(name, status)]`` with status ``ok``, ``written``, ``stale``
+    or ``skipped: reason``.
+    """
+    from smcgen.runtime.build import write_sources
+    from smcgen.synthesis import SCHEMES
+    out = []
+    for path in sorted(Path(models_dir).glob("*.yaml")):
+        model = load_model(path)
+        scheme = (model.controller or {}).get("scheme")
+        if scheme not in SCHEMES:
+            why = f"scheme {scheme} not implemented yet" if scheme else "no controller section"
+            out.append((model.name, f"skipped: {why}"))
+            continue
+        gen = generate(synthesize(model))
+        target = Path(generated_dir) / model.name
+        same = target.is_dir() and sorted(p.name for p in target.iterdir()) == sorted(gen.files) \
+            and all((target / f).read_bytes() == data for f, data in gen.files.items())
+        if same:
+            out.append((model.name, "ok"))
+        elif check:
+            out.append((model.name, "stale"))
+        else:
+            if target.is_dir():
+                for p in target.iterdir():
+                    if p.name not in gen.files and p.is_file():
+                        p.unlink()
+            write_sources(gen, target)
+            out.append((model.name, "written"))
+    return out
 
 
 def _model_name(path: Path) -> str | None:

@@ -89,3 +89,37 @@ def test_subprocess_exit_codes_and_version(tmp_path):
     r = subprocess.run(exe + ["--debug", "analyze", str(tmp_path / "missing.yaml")],
                        capture_output=True, text=True, check=False)
     assert r.returncode == 2 and "Traceback" in r.stderr
+
+
+def test_compile_prints_files_and_library(tmp_path, capsys):
+    code, out, err = _run(capsys, "compile", str(MODELS / "ch3_cstr.yaml"), "-o",
+                          str(tmp_path / "gen"))
+    assert code == 0, err
+    assert f"library {tmp_path / 'gen' / 'libch3_cstr.so'}" in out
+    assert (tmp_path / "gen" / "libch3_cstr.so").is_file()
+    assert "wrote" in out and "ch3_cstr.h" in out
+
+
+def test_compile_without_controller_exits_2(tmp_path, capsys):
+    code, out, err = _run(capsys, "compile", str(MODELS / "ch5_cstr.yaml"), "-o", str(tmp_path))
+    assert code == 2 and "no controller section" in err
+
+
+def test_simulate_json(tmp_path, capsys):
+    code, out, err = _run(capsys, "simulate", str(MODELS / "ch3_cstr.yaml"), "--scenario",
+                          "nominal", "--out", str(tmp_path / "rep"), "--json")
+    assert code == 0, err
+    obj = json.loads(out)
+    met = obj["scenarios"]["nominal"]["controller"]
+    assert set(met) >= {"iae", "ise", "settling_time", "overshoot", "tv_u", "max_abs_u",
+                        "saturated_time", "final_error"}
+    assert obj["scenarios"]["nominal"]["status_flags"] == 0
+    assert (tmp_path / "rep" / "fig3_2.png").is_file()
+    assert (tmp_path / "rep" / "metrics.md").read_text().startswith("# ")
+    assert json.loads((tmp_path / "rep" / "metrics.json").read_text()) == obj
+
+
+def test_simulate_unknown_scenario_exits_2(tmp_path, capsys):
+    code, out, err = _run(capsys, "simulate", str(MODELS / "ch3_cstr.yaml"), "--scenario",
+                          "nope", "--out", str(tmp_path))
+    assert code == 2 and "no scenario 'nope'" in err and out == ""

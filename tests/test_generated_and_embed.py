@@ -1,0 +1,53 @@
+"""generated/ is up to date, and the embedding example reproduces the Python closed loop."""
+from __future__ import annotations
+
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from conftest import MODELS, ROOT
+from smcgen.pipeline import load_model, regenerate, run_scenario
+
+
+def test_generated_folder_is_not_stale():
+    rows = regenerate(ROOT / "models", ROOT / "generated", check=True)
+    stale = [name for name, status in rows if status == "stale"]
+    assert stale == [], f"run `smcgen regenerate`: stale {stale}"
+    assert ("ch3_cstr", "ok") in rows
+    for name, status in rows:
+        if status == "ok":
+            files = sorted(p.name for p in (ROOT / "generated" / name).iterdir())
+            assert files == sorted([f"{name}.c", f"{name}.h", f"{name}_casadi.c",
+                                    f"{name}.manifest.json"])   # no binaries committed
+
+
+def test_regenerate_writes_and_detects_changes(tmp_path):
+    models = tmp_path / "models"
+    models.mkdir()
+    shutil.copy(MODELS / "ch3_cstr.yaml", models)
+    out = tmp_path / "gen"
+    assert regenerate(models, out) == [("ch3_cstr", "written")]
+    assert regenerate(models, out, check=True) == [("ch3_cstr", "ok")]
+    (out / "ch3_cstr" / "ch3_cstr.c").write_text("/* edited */\n")
+    assert regenerate(models, out, check=True) == [("ch3_cstr", "stale")]
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="make is not installed")
+def test_embed_example_matches_python_closed_loop(tmp_path):
+    src = ROOT / "examples" / "embed"
+    work = tmp_path / "embed"
+    shutil.copytree(src, work)
+    subprocess.run(["make", f"GEN={ROOT / 'generated' / 'ch3_cstr'}"], cwd=work, check=True,
+                   capture_output=True)
+    run = subprocess.run([str(work / "closed_loop")], capture_output=True, text=True, check=True)
+    data = np.genfromtxt(run.stdout.splitlines(), delimiter=",", names=True)
+    model = load_model(MODELS / "ch3_cstr.yaml")
+    res, met, _ = run_scenario(model, "nominal", tmp_path / "build")
+    op = np.array([0.144, 0.886])
+    assert len(data) == len(res.t)
+    assert np.abs(data["x1"] - (res.x[:, 0] + op[0])).max() < 1e-9
+    assert np.abs(data["x2"] - (res.x[:, 1] + op[1])).max() < 1e-9
+    assert np.abs(data["u"] - res.u).max() < 1e-9
+    assert "status bits 0" in run.stderr
