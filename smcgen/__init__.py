@@ -22,8 +22,15 @@ Examples
 """
 __version__ = "0.1.0"
 
-from smcgen.errors import (AnalysisError, BuildError, CodegenError, Location,  # noqa: E402
-                           ModelError, SmcgenError, SynthesisError)
+from smcgen.errors import (  # noqa: E402
+    AnalysisError,
+    BuildError,
+    CodegenError,
+    Location,
+    ModelError,
+    SmcgenError,
+    SynthesisError,
+)
 
 _LAZY = {
     "load_model": "smcgen.pipeline", "analyze": "smcgen.pipeline",

@@ -156,7 +156,7 @@ class ProcessModel:
         return analyze(self)
 
     def compile(self, out_dir, **options):
-        """Synthesize, generate, build and load the controller; see :func:`smcgen.pipeline.compile`."""
+        """Synthesize, generate, build and load the controller (:func:`smcgen.pipeline.compile`)."""
         from smcgen.pipeline import compile as compile_
         return compile_(self, out_dir, **options)
 

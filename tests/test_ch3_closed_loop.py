@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import MODELS
 from scipy.integrate import solve_ivp
 
-from conftest import MODELS
 from smcgen.pipeline import load_model, run_scenario
 from smcgen.sim.closed_loop import run_closed_loop
 from smcgen.sim.metrics import settled_within
@@ -66,7 +66,7 @@ def test_physical_parameter_change_leaves_boundary_layer_offset(runs, name):
 
 
 def test_commands_stay_within_limits(runs):
-    for name, (res, met, settings) in runs.items():
+    for name, (res, _, settings) in runs.items():
         lo, hi = settings["input_limits"]
         assert res.u.min() >= lo - 1e-12 and res.u.max() <= hi + 1e-12, name
 
@@ -96,7 +96,7 @@ def _radau_reference(plant, u_seq, ts, theta, horizon, dist):
         for idx, val, start in dist:
             if mid >= start:
                 d[idx] += val
-        sol = solve_ivp(lambda _t, z: plant.rhs(z, u) + d, (t0, t1), x, method="Radau",
+        sol = solve_ivp(lambda _t, z, u=u, d=d: plant.rhs(z, u) + d, (t0, t1), x, method="Radau",
                         rtol=1e-10, atol=1e-12)
         x = sol.y[:, -1]
         if any(abs(t1 - s) < 1e-9 for s in sample_edges):

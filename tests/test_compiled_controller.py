@@ -1,4 +1,4 @@
-"""Generated C: strict build, symbols, determinism, equality with the Python reference, guards, cache."""
+"""Generated C: strict build, symbols, determinism, equality with the reference, guards, cache."""
 from __future__ import annotations
 
 import ctypes
@@ -10,14 +10,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import MODELS
+
 from smcgen.pipeline import compile as compile_model
 from smcgen.pipeline import generate, load_model, synthesize
 from smcgen.runtime import StaleLibraryError, build, load
 from smcgen.runtime.loader import CompiledController
-from smcgen.synthesis.reference import (STATUS_A_GUARD, STATUS_BAD_MEASUREMENT,
-                                        STATUS_SATURATED, ReferenceController)
+from smcgen.synthesis.reference import (
+    STATUS_A_GUARD,
+    STATUS_BAD_MEASUREMENT,
+    STATUS_SATURATED,
+    ReferenceController,
+)
 
 HERE = Path(__file__).parent
 GUARD_MODEL = HERE / "models" / "guard_test.yaml"

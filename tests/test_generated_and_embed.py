@@ -6,8 +6,8 @@ import subprocess
 
 import numpy as np
 import pytest
-
 from conftest import MODELS, ROOT
+
 from smcgen.pipeline import load_model, regenerate, run_scenario
 
 

@@ -1,4 +1,4 @@
-"""Synthesis of ``adaptive_smc``: nonlinear predictor + adaptive-gain sliding mode law (thesis ch. 3).
+"""Synthesis of ``adaptive_smc``: predictor + adaptive-gain sliding mode law (thesis ch. 3).
 
 In: an :class:`~smcgen.ir.Analysis` of a minimum-phase state-space process and
 the resolved controller settings. Out: a :class:`~smcgen.ir.ControllerLaw`.

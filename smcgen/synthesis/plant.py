@@ -12,9 +12,8 @@ take their scenario values (default: nominal) in Δf and Δg.
 """
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 import sympy as sp
