@@ -135,11 +135,29 @@ def controller_dir(out_dir, name: str, overrides) -> Path:
     return base / "variants" / f"{name}-{key}"
 
 
-def run_scenario(model, name: str, out_dir, controller: str = "compiled"):
+def compile_runner(model, out_dir, overrides=None):
+    """The compiled scenario runner (plant + generated controller in one library)."""
+    from smcgen.runtime.build import build_runner
+    from smcgen.sim.compiled_runner import CompiledRunner
+    ctrl = compile(model, out_dir, overrides)
+    mh = ctrl.manifest["model_hash"]
+    lib = ctrl.directory / f"lib{model.name}_sim.so"
+    stamp = ctrl.directory / f"{model.name}_sim.hash"
+    if not (lib.is_file() and stamp.is_file() and stamp.read_text().strip() == mh):
+        from smcgen.codegen.plant import generate_runner
+        from smcgen.runtime.build import cached_build
+        from smcgen.synthesis.plant import plant_model
+        files = generate_runner(synthesize(model, overrides), plant_model(model))
+        lib = build_runner(cached_build(ctrl.directory, model.name, mh), files, mh)
+    return ctrl, CompiledRunner(lib, model.name, int(ctrl.manifest["sizes"]["NY"]))
+
+
+def run_scenario(model, name: str, out_dir, controller: str = "runner"):
     """Simulate one scenario: returns (SimResult, metrics dict, controller settings).
 
-    ``controller`` is ``compiled`` (the generated C through ctypes) or ``reference``
-    (the Python reference step).
+    ``controller`` selects the engine: ``runner`` (plant and generated controller in
+    one compiled call), ``compiled`` (Python plant loop calling the generated C step
+    through ctypes) or ``reference`` (Python loop with the Python reference step).
     """
     import numpy as np
 
@@ -152,11 +170,16 @@ def run_scenario(model, name: str, out_dir, controller: str = "compiled"):
                          f"{', '.join(model.scenarios) or 'none'}", None, model.source)
     sc = model.scenarios[name]
     overrides = sc.get("controller") or None
+    runner = None
     if controller == "reference":
         from smcgen.synthesis.reference import ReferenceController
         law = synthesize(model, overrides)
         ctrl = ReferenceController(law)
         settings = dict(law.settings)
+    elif controller == "runner":
+        ctrl, runner = compile_runner(model, controller_dir(out_dir, model.name, overrides),
+                                      overrides)
+        settings = dict(ctrl.manifest["settings"])
     else:
         ctrl = compile(model, controller_dir(out_dir, model.name, overrides), overrides)
         settings = dict(ctrl.manifest["settings"])
@@ -168,15 +191,23 @@ def run_scenario(model, name: str, out_dir, controller: str = "compiled"):
                              f"{settings['scheme']} (a regulator); remove 'setpoint'")
     plant = plant_for_scenario(model, sc)
     rate = float(max(abs(complex(p)) for p in analyze(model).linearization.poles))
-    res = run_closed_loop(plant, ctrl, float(settings["sample_time"]), float(sc["horizon"]),
-                          measurement=sc.get("measurement"), fastest_rate=rate,
-                          u_limits=tuple(settings["input_limits"]))
+    ts, horizon = float(settings["sample_time"]), float(sc["horizon"])
+    if runner is not None:
+        from smcgen.synthesis.plant import plant_model, scenario_parameters
+        p, shift = scenario_parameters(model, plant_model(model), sc)
+        res = runner.run(x0=plant.x0, p=p, shift=shift, ts=ts, horizon=horizon,
+                         delay=plant.delay, disturbances=plant.disturbances,
+                         measurement=sc.get("measurement"), fastest_rate=rate,
+                         u_limits=tuple(settings["input_limits"]))
+    else:
+        res = run_closed_loop(plant, ctrl, ts, horizon, measurement=sc.get("measurement"),
+                              fastest_rate=rate, u_limits=tuple(settings["input_limits"]))
     met = metrics(res)
     met["final_abs_error"] = float(np.abs(res.y[-1] - res.r[-1]))
     return res, met, settings
 
 
-def simulate(model, scenario=None, out_dir="build", controller="compiled"):
+def simulate(model, scenario=None, out_dir="build", controller="runner"):
     """Run one scenario (or all) and return ``{name: (SimResult, metrics, settings)}``."""
     if isinstance(model, (str, Path)):
         model = load_model(model)

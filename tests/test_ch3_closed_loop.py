@@ -27,6 +27,20 @@ def runs(tmp_path_factory):
     return {name: run_scenario(model, name, out) for name in model.scenarios}
 
 
+@pytest.mark.parametrize("engine", ["compiled", "reference"])
+def test_compiled_runner_equals_python_loop(runs, engine, tmp_path):
+    """The whole-scenario C runner, the Python loop with the C step, and the Python loop
+    with the Python reference step give the same closed loop."""
+    model = load_model(MODELS / "ch3_cstr.yaml")
+    for name in ("nominal", "disturbances", "params_minus25", "delay_plus10"):
+        res, met, _ = runs[name]
+        other, omet, _ = run_scenario(model, name, tmp_path, engine)
+        assert np.abs(res.x - other.x).max() < 1e-9, name
+        assert np.abs(res.u - other.u).max() < 1e-9, name
+        assert (res.status == other.status).all()
+        assert omet["iae"] == pytest.approx(met["iae"], rel=1e-9)
+
+
 @pytest.mark.parametrize("name", SETTLE)
 def test_settles(runs, name):
     res, met, _ = runs[name]

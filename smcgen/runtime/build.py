@@ -19,7 +19,8 @@ from pathlib import Path
 from smcgen.errors import BuildError
 from smcgen.ir import GeneratedCode
 
-__all__ = ["BuiltLibrary", "build", "CFLAGS", "find_compiler", "write_sources", "cached_build"]
+__all__ = ["BuiltLibrary", "build", "build_runner", "CFLAGS", "find_compiler", "write_sources",
+           "cached_build"]
 
 #: Strict flags for the whole translation unit (SPEC, embedding contract).
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")
@@ -121,3 +122,33 @@ def build(gen: GeneratedCode, out_dir, compiler: str | None = None) -> BuiltLibr
     _atomic_write(_inside(out, f"{gen.name}.manifest.json"),
                   (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode())
     return BuiltLibrary(gen.name, lib, out, manifest, False)
+
+
+def build_runner(built: BuiltLibrary, files: dict, model_hash: str,
+                 compiler: str | None = None) -> Path:
+    """Build ``libNAME_sim.so`` (runner + controller) next to the controller library.
+
+    Reuses an existing runner built for the same model hash.
+    """
+    out = built.directory
+    name = built.name
+    stamp = _inside(out, f"{name}_sim.hash")
+    lib = _inside(out, f"lib{name}_sim.so")
+    if lib.is_file() and stamp.is_file() and stamp.read_text().strip() == model_hash:
+        return lib
+    for fname in sorted(files):
+        _atomic_write(_inside(out, fname), files[fname])
+    cc = compiler or find_compiler()
+    fd, tmp = tempfile.mkstemp(dir=out, prefix=f".lib{name}_sim.", suffix=".so")
+    os.close(fd)
+    cmd = [cc, *CFLAGS, *_SHARED, "-o", tmp, str(out / f"{name}.c"), str(out / f"{name}_sim.c"),
+           "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False, cwd=out)
+    if proc.returncode != 0:
+        Path(tmp).unlink(missing_ok=True)
+        raise BuildError(f"error while executing command: {' '.join(cmd)}\n"
+                         f"command output:\n{proc.stdout}{proc.stderr}")
+    os.chmod(tmp, 0o755)
+    os.replace(tmp, lib)
+    _atomic_write(stamp, (model_hash + "\n").encode())
+    return lib

@@ -41,6 +41,7 @@ class CompiledController:
     def __init__(self, built: BuiltLibrary):
         man = built.manifest
         self.name = built.name
+        self.directory = built.directory
         self.manifest = MappingProxyType(dict(man))
         path = str(built.library)
         try:

@@ -18,7 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SimResult", "run_closed_loop", "rk4_interval", "PLANT_STEP_BOUND"]
+__all__ = ["SimResult", "run_closed_loop", "rk4_interval", "measurement_perturbation",
+           "PLANT_STEP_BOUND"]
 
 #: Plant RK4 sub-steps keep (step) x (fastest linear rate) below this bound.
 PLANT_STEP_BOUND = 0.02
@@ -54,6 +55,20 @@ def rk4_interval(rhs, x, u, t0, t1, d, hmax):
     return x
 
 
+def measurement_perturbation(t, ny: int, measurement) -> np.ndarray:
+    """Offset (from its start time) plus seeded Gaussian noise, one row per sample."""
+    meas = measurement or {}
+    pert = np.zeros((len(t), ny))
+    offset = float(meas.get("offset", 0.0))
+    if offset:
+        pert[t >= float(meas.get("from", 0.0)) - 1e-12] += offset
+    noise = float(meas.get("noise_std", 0.0))
+    if noise:
+        rng = np.random.default_rng(meas.get("seed", 0))
+        pert += rng.normal(0.0, noise, size=(len(t), ny))
+    return pert
+
+
 def _state_value(st, key):
     v = st.get(key, 0.0) if hasattr(st, "get") else 0.0
     return float(np.asarray(v).ravel()[0]) if np.size(v) else 0.0
@@ -69,11 +84,6 @@ def run_closed_loop(plant, controller, ts: float, horizon: float, *, setpoint: f
     """
     n_steps = int(round(horizon / ts))
     n = len(plant.x0)
-    meas = measurement or {}
-    offset = float(meas.get("offset", 0.0))
-    off_from = float(meas.get("from", 0.0))
-    noise = float(meas.get("noise_std", 0.0))
-    rng = np.random.default_rng(meas.get("seed", 0))
     hmax = min(ts, PLANT_STEP_BOUND / max(fastest_rate, 1e-12))
     theta = plant.delay
     m = int(math.floor(theta / ts + 1e-9))
@@ -90,6 +100,7 @@ def run_closed_loop(plant, controller, ts: float, horizon: float, *, setpoint: f
     K = np.zeros(n_steps)
     x = plant.x0.astype(float).copy()
     meas_idx = list(plant.measured_idx)
+    pert = measurement_perturbation(t, len(meas_idx), measurement)
     dist = plant.disturbances
 
     def applied(j):
@@ -109,11 +120,7 @@ def run_closed_loop(plant, controller, ts: float, horizon: float, *, setpoint: f
         if u_sequence is not None:
             U[k] = float(u_sequence[k])
         else:
-            yv = plant.operating_point[meas_idx] + x[meas_idx]
-            if offset and tk >= off_from - 1e-12:
-                yv = yv + offset
-            if noise:
-                yv = yv + rng.normal(0.0, noise, size=len(meas_idx))
+            yv = plant.operating_point[meas_idx] + x[meas_idx] + pert[k]
             U[k] = controller.step(yv) - plant.input_op
             S[k] = controller.status
             st = controller.state

@@ -91,3 +91,42 @@ def plant_for_scenario(model: ProcessModel, scenario) -> PlantFunctions:
                                                   model.measured), op,
                           float(ss.operating_point[ss.input]), rhs,
                           lambda xv: float(fh(list(xv))), delay, tuple(dist), x0, shift)
+
+
+@dataclass(frozen=True)
+class PlantModel:
+    """The plant with its parameters as inputs, for the compiled scenario runner.
+
+    drift(x, p) and gain(x, p) give dx/dt = drift − shift + gain·u + d, with
+    ``shift`` = 0 for a physical parameter change and drift(0, p) when the
+    operating point is held; ``params`` orders p.
+    """
+
+    x: tuple
+    params: tuple           # SymPy symbols, in the order of the runtime vector p
+    drift: tuple
+    gain: tuple
+    output: object
+
+
+def plant_model(model: ProcessModel) -> PlantModel:
+    """Symbolic plant of a state-space model with every parameter left free."""
+    ss = model.state_space
+    params = tuple(model.symbols[k] for k in list(model.parameters) + list(model.uncertain))
+    drift = tuple(sp.sympify(f) + sp.sympify(df) for f, df in zip(ss.f, ss.df))
+    gain = tuple(sp.sympify(g) + sp.sympify(dg) for g, dg in zip(ss.g, ss.dg))
+    return PlantModel(tuple(ss.x), params, drift, gain, sp.sympify(ss.h))
+
+
+def scenario_parameters(model: ProcessModel, pm: PlantModel, scenario) -> tuple:
+    """(p vector, shift vector) of a scenario for :class:`PlantModel` (see its docstring)."""
+    values = _true_values(model, scenario)
+    p = np.array([float(values[s]) for s in pm.params])
+    if scenario.get("hold_operating_point"):
+        ss = model.state_space
+        zero = {xi: sp.S.Zero for xi in ss.x}
+        shift = np.array([float(sp.sympify(f).xreplace(values).xreplace(zero).evalf(30))
+                          for f in ss.f])
+    else:
+        shift = np.zeros(len(pm.x))
+    return p, shift

@@ -1,0 +1,63 @@
+"""Code generation of the compiled scenario runner (plant + controller loop in C).
+
+In: the :class:`~smcgen.synthesis.plant.PlantModel` of a model and its
+:class:`~smcgen.ir.ControllerLaw`. Out: ``NAME_sim.c`` and ``NAME_plant_casadi.c``
+(CasADi: the plant right-hand side with the parameters as inputs, and the output),
+built together with ``NAME.c`` into ``libNAME_sim.so`` by the runtime. One library
+serves every scenario and Monte-Carlo sample of the model: parameters, shift,
+disturbances and measurement perturbations are run-time arguments.
+"""
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+
+from smcgen import __version__
+from smcgen.codegen.casadi_bridge import to_casadi
+from smcgen.codegen.emit import _f, _template
+from smcgen.ir import ControllerLaw
+
+__all__ = ["generate_runner", "MAX_DISTURBANCES"]
+
+#: Most step disturbances a scenario may have in the compiled runner.
+MAX_DISTURBANCES = 16
+
+
+def generate_runner(law: ControllerLaw, pm) -> dict:
+    """{file name: bytes} of the runner sources for ``law`` and plant ``pm``."""
+    name = law.name
+    n = len(pm.x)
+    X = ca.SX.sym("x", n)
+    U = ca.SX.sym("u")
+    Dv = ca.SX.sym("d", n)
+    P = ca.SX.sym("p", max(len(pm.params), 1))
+    SH = ca.SX.sym("shift", n)
+    table = {s: X[i] for i, s in enumerate(pm.x)}
+    table.update({s: P[i] for i, s in enumerate(pm.params)})
+    cache: dict = {}
+    drift = [to_casadi(e, table, cache) for e in pm.drift]
+    gain = [to_casadi(e, table, cache) for e in pm.gain]
+    rhs = ca.vertcat(*[drift[i] - SH[i] + gain[i] * U + Dv[i] for i in range(n)])
+    f_rhs = ca.Function(f"{name}_plant_rhs", [X, U, Dv, P, SH], ca.cse([rhs]))
+    f_out = ca.Function(f"{name}_plant_out", [X, P], [to_casadi(pm.output, table, {})])
+    with tempfile.TemporaryDirectory() as tmp:
+        cg = ca.CodeGenerator(f"{name}_plant_casadi.c", {"with_header": False,
+                                                          "verbose": False})
+        cg.add(f_rhs)
+        cg.add(f_out)
+        cg.generate(str(Path(tmp)) + "/")
+        plant_c = (Path(tmp) / f"{name}_plant_casadi.c").read_bytes()
+    sizes = {}
+    for key, fn in (("RHS", f_rhs), ("OUT", f_out)):
+        sizes.update({f"{key}_SZ_ARG": max(1, fn.sz_arg()), f"{key}_SZ_RES": max(1, fn.sz_res()),
+                      f"{key}_SZ_IW": max(1, fn.sz_iw()), f"{key}_SZ_W": max(1, fn.sz_w())})
+    subst = {"NAME": name, "VERSION": __version__, "NX": n,
+             "NY": law.int_constants["NY"], "NP": max(len(pm.params), 1),
+             "UOP": _f(law.constants["UOP"]),
+             "XOP": ", ".join(_f(v) for v in law.arrays["XOP"]),
+             "MEAS_IDX": ", ".join(str(int(v)) for v in law.arrays["MEAS_IDX"]),
+             "MAX_DIST": MAX_DISTURBANCES, "MAX_CUTS": MAX_DISTURBANCES + 4, **sizes}
+    source = _template("sim_runner.c.tmpl").substitute(subst)
+    return {f"{name}_sim.c": source.encode(), f"{name}_plant_casadi.c": plant_c}
