@@ -237,3 +237,28 @@ def test_state_view_is_read_only(ch3):
     with pytest.raises(ValueError):
         c.state["xs"][0] = 1.0
     assert ctypes.sizeof(c._struct) == c.library.ch3_cstr_state_size()
+
+
+def test_build_error_carries_the_compiler_output(ch3, tmp_path):
+    from dataclasses import replace
+
+    from smcgen.errors import BuildError
+    _, _, gen, _ = ch3
+    broken = replace(gen, files={**gen.files, "ch3_cstr.c": b"int broken( {\n"})
+    with pytest.raises(BuildError) as info:
+        build(broken, tmp_path)
+    msg = str(info.value)
+    assert "error while executing command" in msg and "-Werror" in msg and "error" in msg
+    assert not (tmp_path / "libch3_cstr.so").exists()          # nothing half-built
+    assert not list(tmp_path.glob(".lib*"))
+
+
+def test_output_confined_to_the_folder(ch3, tmp_path):
+    from dataclasses import replace
+
+    from smcgen.errors import BuildError
+    _, _, gen, _ = ch3
+    evil = replace(gen, files={"../escape.c": b"x"})
+    with pytest.raises(BuildError, match="outside"):
+        build(evil, tmp_path / "out")
+    assert not (tmp_path / "escape.c").exists()
