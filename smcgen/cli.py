@@ -117,6 +117,9 @@ def _simulate(args) -> int:
         cells = "".join(f"{'—' if met[k] is None else format(met[k], '.4g'):>15s}"
                         for k in METRIC_KEYS)
         print(f"{name:24s}{cells}  {met['status_flags']}")
+    for _, _, settings in results.values():
+        for w in settings.get("warnings", []):
+            print(f"warning: {w}")
     for f in rep["files"]:
         print(f"wrote {f}")
     return 0

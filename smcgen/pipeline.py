@@ -169,6 +169,8 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
         raise ModelError(f"no scenario '{name}'; the model has: "
                          f"{', '.join(model.scenarios) or 'none'}", None, model.source)
     sc = model.scenarios[name]
+    if sc.get("open_loop"):
+        return _open_loop(model, name, sc)
     overrides = sc.get("controller") or None
     runner = None
     if controller == "reference":
@@ -176,20 +178,23 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
         law = synthesize(model, overrides)
         ctrl = ReferenceController(law)
         settings = dict(law.settings)
+        measured = list(law.measured)
     elif controller == "runner":
         ctrl, runner = compile_runner(model, controller_dir(out_dir, model.name, overrides),
                                       overrides)
         settings = dict(ctrl.manifest["settings"])
+        measured = list(ctrl.manifest["measured"])
     else:
         ctrl = compile(model, controller_dir(out_dir, model.name, overrides), overrides)
         settings = dict(ctrl.manifest["settings"])
+        measured = list(ctrl.manifest["measured"])
     sp_cfg = sc.get("setpoint", 0.0)
     value, at = ((sp_cfg, 0.0) if isinstance(sp_cfg, (int, float))
                  else (sp_cfg["value"], sp_cfg.get("at", 0.0)))
     if value != 0.0:
         raise SynthesisError(f"scenario {name}: setpoint changes are not supported by "
                              f"{settings['scheme']} (a regulator); remove 'setpoint'")
-    plant = plant_for_scenario(model, sc)
+    plant = plant_for_scenario(model, sc, measured)
     rate = float(max(abs(complex(p)) for p in analyze(model).linearization.poles))
     ts, horizon = float(settings["sample_time"]), float(sc["horizon"])
     if runner is not None:
@@ -204,7 +209,62 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
                               fastest_rate=rate, u_limits=tuple(settings["input_limits"]))
     met = metrics(res)
     met["final_abs_error"] = float(np.abs(res.y[-1] - res.r[-1]))
+    seom_info = settings.get("seom") or {}
+    warnings = []
+    for key, what in (("margin_lost_time", "the SEOM's b_min margin is lost"),
+                      ("singular_time", "L_g h_s(0, t) vanishes (singular time)")):
+        t_crit = seom_info.get(key)
+        if t_crit is not None and seom_info.get("lambda_s", 0) > 0 and horizon >= t_crit:
+            warnings.append(f"scenario {name}: horizon {horizon:g} reaches t = {t_crit:.3g} "
+                            f"{model.time_unit}, where {what}")
+    settings["warnings"] = warnings
     return res, met, settings
+
+
+class _HoldOperatingInput:
+    """The "controller" of an open-loop scenario: the input stays at its operating value."""
+
+    status = 0
+    state: dict = {}
+
+    def __init__(self, u_op: float):
+        self.u_op = u_op
+
+    def step(self, y) -> float:
+        return self.u_op
+
+
+def _open_loop(model, name: str, sc):
+    """Open-loop run (input at its operating value) with y_e and y_s for the report."""
+    import numpy as np
+    import sympy as sp
+
+    from smcgen.sim.closed_loop import run_closed_loop
+    from smcgen.sim.metrics import metrics
+    from smcgen.synthesis.plant import plant_for_scenario
+    ss = model.state_space
+    an = analyze(model)
+    ctrl = model.controller or {}
+    ts = float(ctrl.get("sample_time", float(sc["horizon"]) / 2000))
+    plant = plant_for_scenario(model, sc)
+    rate = float(max(abs(complex(p)) for p in an.linearization.poles))
+    limits = model.input_limits or (-np.inf, np.inf)
+    res = run_closed_loop(plant, _HoldOperatingInput(ss.operating_point[ss.input]), ts,
+                          float(sc["horizon"]), fastest_rate=rate, u_limits=tuple(limits))
+    extra = {}
+    if an.seom is not None and an.seom.epsilon is not None:
+        nominal = model.nominal_values()
+        aux = sp.Add(*[e * p for e, p in zip(an.seom.epsilon, an.seom.psi)])
+        f_aux = sp.lambdify([list(ss.x)], sp.sympify(aux).xreplace(nominal), "numpy")
+        d = np.array([float(f_aux(list(xk))) for xk in res.x])
+        extra["y_e"] = res.y + d
+        for lam in sc.get("seom_lambdas") or []:
+            extra[f"y_s (λ_s = {lam:g})"] = res.y + d * np.exp(-float(lam) * res.t)
+    from dataclasses import replace
+    res = replace(res, extra=extra)
+    met = metrics(res)
+    met["final_abs_error"] = float(abs(res.y[-1]))
+    return res, met, {"scheme": "open_loop", "sample_time": ts, "input_limits": list(limits)}
 
 
 def simulate(model, scenario=None, out_dir="build", controller="runner"):

@@ -60,10 +60,10 @@ CASADI_SYMBOL_EXPORT int ch3_cstr_casadi_casadi_int_size(void) { return (int) si
 CASADI_SYMBOL_EXPORT int ch3_cstr_casadi_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
 static const casadi_int casadi_s0[3] = {2, 1, 1};
-static const casadi_int casadi_s1[3] = {3, 1, 1};
-static const casadi_int casadi_s2[3] = {1, 1, 1};
+static const casadi_int casadi_s1[3] = {1, 1, 1};
+static const casadi_int casadi_s2[3] = {3, 1, 1};
 
-/* ch3_cstr_law:(i0[2])->(o0[3]) */
+/* ch3_cstr_law:(i0[2],i1)->(o0[3]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5;
   a0=arg[0]? arg[0][1] : 0;
@@ -110,7 +110,7 @@ CASADI_SYMBOL_EXPORT void ch3_cstr_law_incref(void) {
 CASADI_SYMBOL_EXPORT void ch3_cstr_law_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int ch3_cstr_law_n_in(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int ch3_cstr_law_n_in(void) { return 2;}
 
 CASADI_SYMBOL_EXPORT casadi_int ch3_cstr_law_n_out(void) { return 1;}
 
@@ -123,6 +123,7 @@ CASADI_SYMBOL_EXPORT casadi_real ch3_cstr_law_default_in(casadi_int i) {
 CASADI_SYMBOL_EXPORT const char* ch3_cstr_law_name_in(casadi_int i) {
   switch (i) {
     case 0: return "i0";
+    case 1: return "i1";
     default: return 0;
   }
 }
@@ -137,19 +138,20 @@ CASADI_SYMBOL_EXPORT const char* ch3_cstr_law_name_out(casadi_int i) {
 CASADI_SYMBOL_EXPORT const casadi_int* ch3_cstr_law_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
+    case 1: return casadi_s1;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* ch3_cstr_law_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s1;
+    case 0: return casadi_s2;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int ch3_cstr_law_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1;
+  if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 1;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
@@ -157,7 +159,7 @@ CASADI_SYMBOL_EXPORT int ch3_cstr_law_work(casadi_int *sz_arg, casadi_int* sz_re
 }
 
 CASADI_SYMBOL_EXPORT int ch3_cstr_law_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
@@ -325,7 +327,7 @@ CASADI_SYMBOL_EXPORT const char* ch3_cstr_pred_name_out(casadi_int i) {
 CASADI_SYMBOL_EXPORT const casadi_int* ch3_cstr_pred_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
-    case 1: return casadi_s2;
+    case 1: return casadi_s1;
     default: return 0;
   }
 }

@@ -26,7 +26,7 @@ from smcgen.analysis.linear import (
 )
 from smcgen.analysis.normal_form import normal_form
 from smcgen.analysis.observer import observer_gains
-from smcgen.analysis.seom import DEFAULT_LAMBDA_S, seom
+from smcgen.analysis.seom import DEFAULT_LAMBDA_S, redesign_epsilon, seom
 from smcgen.analysis.tf import analyze_matrix, analyze_tf, optimal_sliding_coefficients
 from smcgen.errors import AnalysisError
 from smcgen.ir import Analysis, Linearization, ProcessKind, ProcessModel, freeze
@@ -142,6 +142,20 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
         bhat = float(bhat) if isinstance(bhat, (int, float)) else None
         seom_res = seom(f, g, dg, x, A, B, lin.C, P, zeros, at_op, unc_boxes,
                         None if given in (None, "auto") else given, lam, bhat)
+        if seom_res.epsilon is not None and unc_boxes:
+            red = redesign_epsilon(f, g, df, dg, x, A, B, lin.C, P, seom_res.desired_zeros,
+                                   at_op, unc_boxes, settings.get("shift"),
+                                   int(settings.get("samples", 200)),
+                                   int(settings.get("max_iterations", 20)))
+            if red.iterations:
+                seom_res = seom(f, g, dg, x, A, B, lin.C, P, zeros, at_op, unc_boxes,
+                                list(red.zeros), lam, bhat)
+            seom_res = replace(seom_res, redesign=red)
+            if not red.passed:
+                notes.append(f"ε-redesign did not make h_e minimum phase over the uncertain "
+                             f"ranges in {red.iterations} shifts (worst sample {red.worst_sample}"
+                             f", zeros {[round(complex(z).real, 4) for z in red.worst_zeros]})"
+                             "; give other seom.zeros or a larger seom.shift")
         if seom_res.note:
             notes.append(seom_res.note)
     bm = None

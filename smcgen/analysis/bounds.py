@@ -31,8 +31,8 @@ def b_min(a, da, x, op_dev_box: dict, unc_boxes: dict, nominal: dict, seed: int 
     da = sp.sympify(da)
     unc = sorted((da.free_symbols | a.free_symbols) - set(x), key=str)
     da = da.xreplace({k: v for k, v in nominal.items() if k not in unc})
-    ratio = sp.simplify(da / a) if da != 0 else sp.Integer(0)
-    constant = not (ratio.free_symbols & set(x))
+    # no simplify(): a and Δa of a SEOM output are large; "constant" is a structural test
+    constant = not ((da.free_symbols | (a.free_symbols if da != 0 else set())) & set(x))
     fa = sp.lambdify(list(x) + unc, a, "numpy")
     fd = sp.lambdify(list(x) + unc, da, "numpy")
     rng = np.random.default_rng(seed)

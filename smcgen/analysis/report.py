@@ -90,6 +90,13 @@ def analysis_json(an: Analysis) -> dict:
                 "singular_time": _num(se.singular_time),
                 "margin_lost_time": _num(se.margin_lost_time),
                 "b_min_hat": se.b_min_hat,
+                "redesign": None if se.redesign is None else {
+                    "passed": se.redesign.passed, "iterations": se.redesign.iterations,
+                    "zeros": [_c(z) for z in se.redesign.zeros],
+                    "epsilon": list(se.redesign.epsilon),
+                    "worst_sample": se.redesign.worst_sample,
+                    "worst_zeros": [_c(z) for z in se.redesign.worst_zeros],
+                    "samples": se.redesign.samples},
                 "b_min_hat_lost_time": _num(se.b_min_hat_lost_time),
             }
         if an.observer is not None:
@@ -206,6 +213,13 @@ def analysis_text(an: Analysis) -> str:
                          f"ε = ({', '.join(f'{e:.5g}' for e in se.epsilon)})")
                 L.append(f"  L_g h(0) = {se.lgh:.4g}, L_g h_e(0) = {se.lghe:.4g}; "
                          f"λ_s = {se.lambda_s:g}")
+            if se.redesign is not None:
+                r = se.redesign
+                L.append(f"  ε-redesign (Fig. 4.2) over {r.samples} Monte-Carlo samples: "
+                         + (f"minimum phase after {r.iterations} shift(s)" if r.passed else
+                            f"NOT minimum phase after {r.iterations} shifts")
+                         + f"; worst sample {r.worst_sample}, zeros "
+                         + ", ".join(_fmt_c(z) for z in r.worst_zeros))
             if se.singular_time is not None:
                 L.append(f"  WARNING: L_g h_s(0, t) vanishes at the singular time "
                          f"t* = {se.singular_time:.4g} {m.time_unit}")

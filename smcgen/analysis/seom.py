@@ -46,6 +46,7 @@ class SeomResult:
     b_min_hat: float | None          # the controller's b̂_min, if given
     b_min_hat_lost_time: float | None  # first t with b_min(t) < b̂_min
     note: str | None
+    redesign: object = None          # Redesign, when uncertain ranges were checked
 
 
 def psi_functions(f, g) -> tuple:
@@ -179,3 +180,72 @@ def seom(f, g, dg, x, A, B, C_row, P, zeros, at_op, boxes, given_zeros=None,
                       None if eps is None else tuple(float(e) for e in eps), he_zeros,
                       float(lambda_s), lgh, lghe, singular, lost,
                       None if b_min_hat is None else float(b_min_hat), lost_hat, note)
+
+
+@dataclass(frozen=True)
+class Redesign:
+    """Result of the ε-redesign loop (thesis Fig. 4.2)."""
+
+    passed: bool
+    iterations: int                # shifts applied (0: the first ε passed)
+    zeros: tuple                   # desired zeros finally used
+    epsilon: tuple
+    worst_zeros: tuple             # zeros of the worst Monte-Carlo sample (largest real part)
+    worst_sample: dict             # its uncertain-parameter values
+    samples: int
+
+
+def _numerator_roots(A: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Zeros of c (sI − A)^{-1} b via det(sI − A + b c) − det(sI − A) (numerically)."""
+    num = np.poly(A - np.outer(b, c)) - np.poly(A)
+    return polynomial_roots(num[1:] if len(num) > 1 else num)
+
+
+def redesign_epsilon(f, g, df, dg, x, A, B, C_row, P, z0, at_op, unc_boxes: dict,
+                     shift=None, samples: int = 200, max_iterations: int = 20,
+                     seed: int = 0) -> Redesign:
+    """ε-redesign (Fig. 4.2): shift the desired zeros until h_e is minimum phase for every
+    Monte-Carlo sample of the uncertain parameters.
+
+    Each sample linearizes the *uncertain* model f + Δf, g + Δg at the operating point and
+    takes the zeros of u -> y_e = ∇h_e(0)·x; the samples are the corners of the box and
+    ``samples`` uniform draws (seeded). While a sample has a zero with Re >= 0, the
+    desired zeros move left, z_j <- z_j − Δz_j (default Δz_j = 2 % of |z_j|).
+    """
+    psi = psi_functions(f, g)
+    grads = [np.array([float(v) for v in _grad(p, x, at_op)]) for p in psi]
+    Q = [adjugate_numerator(_grad(p, x, at_op), A, B) for p in psi]
+    c = np.array([float(v) for v in C_row])
+    syms = sorted(unc_boxes, key=str)
+    drift = [fi + dfi for fi, dfi in zip(f, df)]
+    gain = [gi + dgi for gi, dgi in zip(g, dg)]
+    J = sp.Matrix(drift).jacobian(sp.Matrix(x)).xreplace(at_op)
+    G = sp.Matrix(gain).xreplace(at_op)
+    fJ = sp.lambdify([syms], J, "numpy")
+    fG = sp.lambdify([syms], G, "numpy")
+    rng = np.random.default_rng(seed)
+    lows = np.array([unc_boxes[s][0] for s in syms], float)
+    highs = np.array([unc_boxes[s][1] for s in syms], float)
+    pts = [np.where(np.array(cn), highs, lows) for cn in product([0, 1], repeat=len(syms))]
+    pts += list(rng.uniform(lows, highs, size=(samples, len(syms)))) if syms else []
+    mats = [(np.array(fJ(list(p)), float), np.array(fG(list(p)), float).ravel()) for p in pts]
+    z = [complex(v) for v in z0]
+    dz = ([float(v) for v in shift] if shift is not None else [0.02 * abs(v) for v in z])
+    if len(dz) != len(z):
+        raise ValueError(f"seom.shift needs {len(z)} values, one per desired zero")
+    for it in range(max_iterations + 1):
+        eps, _ = assign_zeros(P, Q, z)
+        ce = c + sum(e * gr for e, gr in zip(eps, grads))
+        worst, worst_z, worst_p = -np.inf, (), {}
+        for p, (Am, Bm) in zip(pts, mats):
+            zs = _numerator_roots(Am, Bm, ce)
+            m = max((zz.real for zz in zs), default=-np.inf)
+            if m > worst:
+                worst, worst_z = m, tuple(zs)
+                worst_p = {str(s): float(v) for s, v in zip(syms, p)}
+        if worst < 0:
+            return Redesign(True, it, tuple(z), tuple(float(e) for e in eps), worst_z,
+                            worst_p, len(pts))
+        z = [zj - d for zj, d in zip(z, dz)]
+    return Redesign(False, max_iterations, tuple(z), tuple(float(e) for e in eps), worst_z,
+                    worst_p, len(pts))

@@ -66,7 +66,7 @@ def _conv(e, symbols, cache):
         elif expo == sp.Rational(1, 2):
             out = ca.sqrt(b)
         elif expo == 2:
-            out = ca.sq(b)
+            out = b * b
         elif expo.is_Integer and expo > 0:
             out = ca.constpow(b, float(expo))
         elif expo.is_Integer:

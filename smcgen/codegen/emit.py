@@ -26,7 +26,8 @@ from smcgen.ir import ControllerLaw, GeneratedCode, thaw
 
 __all__ = ["generate", "TEMPLATES"]
 
-TEMPLATES = {"adaptive_smc": "adaptive_smc.c.tmpl"}
+TEMPLATES = {"adaptive_smc": "nonlinear_smc.c.tmpl", "seom_smc": "nonlinear_smc.c.tmpl"}
+_NOTES = {"adaptive_smc": "", "seom_smc": " on the statically equivalent output, ch. 4"}
 
 
 def _template(name: str) -> Template:
@@ -52,22 +53,25 @@ def _casadi_functions(law: ControllerLaw) -> list:
             outs = ca.cse([ca.vertcat(*outs)])
             funcs.append(ca.Function(full, ins, outs))
         elif spec["kind"] == "rk4":
+            # RK4 over one sample, u (and any extra input, e.g. the measurement) held
             xs = list(spec["x"])
             X = ca.SX.sym("x", len(xs))
             U = ca.SX.sym("u")
+            extras = [ca.SX.sym(f"e{i}") for i in range(len(spec.get("extra", [])))]
             table = {s: X[j] for j, s in enumerate(xs)}
             table[spec["u"]] = U
+            table.update({s: extras[i] for i, s in enumerate(spec.get("extra", []))})
             rhs = ca.vertcat(*[to_casadi(e, table, {}) for e in spec["rhs"]])
-            fdyn = ca.Function("dyn", [X, U], [rhs])
+            fdyn = ca.Function("dyn", [X, U, *extras], [rhs])
             h = float(spec["h"])
             x = X
             for _ in range(int(spec["steps"])):
-                k1 = fdyn(x, U)
-                k2 = fdyn(x + 0.5 * h * k1, U)
-                k3 = fdyn(x + 0.5 * h * k2, U)
-                k4 = fdyn(x + h * k3, U)
+                k1 = fdyn(x, U, *extras)
+                k2 = fdyn(x + 0.5 * h * k1, U, *extras)
+                k3 = fdyn(x + 0.5 * h * k2, U, *extras)
+                k4 = fdyn(x + h * k3, U, *extras)
                 x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-            funcs.append(ca.Function(full, [X, U], ca.cse([x])))
+            funcs.append(ca.Function(full, [X, U, *extras], ca.cse([x])))
         else:  # pragma: no cover - synthesis only emits the kinds above
             raise CodegenError(f"unknown function kind {spec['kind']}")
     return funcs
@@ -89,7 +93,7 @@ def generate(law: ControllerLaw) -> GeneratedCode:
             cg.add(fn)
         cg.generate(str(Path(tmp)) + "/")
         casadi_c = (Path(tmp) / f"{name}_casadi.c").read_bytes()
-    sizes = {}
+    sizes = {f"OBS_SZ_{k}": 1 for k in ("ARG", "RES", "IW", "W")}
     for fn in funcs:
         key = fn.name()[len(name) + 1:].upper()
         sizes.update({f"{key}_SZ_ARG": max(1, fn.sz_arg()), f"{key}_SZ_RES": max(1, fn.sz_res()),
@@ -119,7 +123,8 @@ def generate(law: ControllerLaw) -> GeneratedCode:
         "XOP": ", ".join(_f(v) for v in law.arrays["XOP"]),
         "YMAX": ", ".join(_f(v) for v in law.arrays["YMAX"]),
         "MEAS_IDX": ", ".join(str(int(v)) for v in law.arrays["MEAS_IDX"]),
-        "VERSION_STRING": version_string, **sizes,
+        "VERSION_STRING": version_string, "SCHEME_NOTE": _NOTES[law.scheme],
+        "XO0": ", ".join(_f(v) for v in law.arrays["XO0"]), **sizes,
     }
     try:
         header = _template("controller.h.tmpl").substitute(subst)

@@ -323,6 +323,14 @@ def _resolve_scenarios(ctx: _Ctx, data: dict, const_names: dict) -> dict:
             sc["initial"] = {k: to_float(ctx.const(base + ("initial", k), const_names,
                                                    f"initial value of {k}"))
                              for k in sc["initial"]}
+        obs = (sc.get("controller") or {}).get("observer")
+        if isinstance(obs, Mapping) and "initial" in obs:
+            path = base + ("controller", "observer", "initial")
+            ctrl = dict(sc["controller"])
+            ctrl["observer"] = {**obs, "initial": {
+                k: to_float(ctx.const(path + (k,), const_names, f"observer start of {k}"))
+                for k in obs["initial"]}}
+            sc["controller"] = ctrl
         if "plant" in sc:
             plant = {}
             for k, v in sc["plant"].items():
@@ -436,6 +444,13 @@ def _load(doc: Document, digest: str) -> ProcessModel:
         design = _transfer_function(ctx, ("design_model", "transfer_function"), params)
     _check_references(ctx, data, states, params, uncertain)
     scenarios = _resolve_scenarios(ctx, data, const_names)
+    controller = data.get("controller")
+    obs = (controller or {}).get("observer")
+    if isinstance(obs, Mapping) and "initial" in obs:
+        path = ("controller", "observer", "initial")
+        controller = {**controller, "observer": {**obs, "initial": {
+            k: to_float(ctx.const(path + (k,), const_names, f"observer start of {k}"))
+            for k in obs["initial"]}}}
 
     lines = {format_path(p): info.line for p, info in doc._info.items()}
     return ProcessModel(
@@ -443,7 +458,7 @@ def _load(doc: Document, digest: str) -> ProcessModel:
         time_unit=data.get("time_unit", "time unit"), source=doc.file, kind=kind,
         parameters=freeze(params), symbols=freeze(psyms), uncertain=freeze(uncertain),
         state_space=ss, transfer=transfer, delay=delay, input_limits=limits,
-        measured=measured, region=freeze(region), controller=freeze(data.get("controller")),
+        measured=measured, region=freeze(region), controller=freeze(controller),
         scenarios=freeze(scenarios), identify=data.get("identify"),
         design_model=design,
         lines=freeze(lines), digest=digest)

@@ -129,6 +129,8 @@ SCENARIO = _obj({
     "hold_operating_point": {"type": "boolean"},
     "controller": {"type": "object"},
     "compare": {"type": "array", "items": {"type": "string", "pattern": NAME}},
+    "open_loop": {"type": "boolean"},
+    "seom_lambdas": {"type": "array", "items": _nonneg},
 }, ("horizon",))
 
 MODEL_SCHEMA = {

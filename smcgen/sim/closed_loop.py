@@ -14,7 +14,7 @@ Radau in the tests).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -37,6 +37,7 @@ class SimResult:
     k_hat: np.ndarray     # adaptive gain reported by the controller
     sample_time: float
     u_limits: tuple
+    extra: dict = field(default_factory=dict)   # further outputs to plot (label -> array)
 
 
 def rk4_interval(rhs, x, u, t0, t1, d, hmax):

@@ -20,7 +20,9 @@ def plot_scenario(path: Path, runs: dict, *, title: str, time_unit: str, output:
     """One PNG with four panels; ``runs`` maps a label to a SimResult."""
     fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
     for label, res in runs.items():
-        axes[0].plot(res.t, res.y, label=label)
+        axes[0].plot(res.t, res.y, label=f"y, {label}" if res.extra else label)
+        for name, values in res.extra.items():
+            axes[0].plot(res.t, values, linestyle="--", label=f"{name}, {label}")
         axes[1].step(res.t, res.u + input_op, where="post", label=label)
         axes[2].plot(res.t, res.delta, label=label)
         axes[3].plot(res.t, res.k_hat, label=label)

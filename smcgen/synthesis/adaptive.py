@@ -98,25 +98,60 @@ def _number(settings: dict, path: str, default=None, positive=False):
     return value
 
 
-def synthesize_adaptive(an: Analysis, overrides: Mapping | None = None) -> ControllerLaw:
-    """Build the ``adaptive_smc`` ControllerLaw; see the module docstring."""
+E = sp.Symbol("E_seom", positive=True)   # e^{-λ_s t}, an input of the law (SEOM, 4.11)
+
+
+def _settings(an: Analysis, overrides, scheme: str) -> dict:
     model = an.model
     if model.kind is not ProcessKind.STATE_SPACE:
-        raise SynthesisError("adaptive_smc needs a state-space process (dynamics)")
+        raise SynthesisError(f"{scheme} needs a state-space process (dynamics)")
     settings = merge_settings(ADAPTIVE_DEFAULTS, merge_settings(model.controller, overrides))
-    if not an.minimum_phase or an.normal_form is None:
-        raise SynthesisError("the output is not minimum phase (or its normal form is unknown): "
-                             "adaptive_smc would destabilize the zero dynamics; use seom_smc")
     ss = model.state_space
-    if list(model.measured) != list(ss.states) and not settings.get("observer"):
-        raise SynthesisError("adaptive_smc corrects the predictor with the full measured state "
+    obs = settings.get("observer")
+    if obs and obs.get("measured") is None and len(model.measured) != 1:
+        raise SynthesisError("controller.observer.measured: name the state the observer uses "
+                             f"(one of {', '.join(model.measured)})")
+    if obs and (obs.get("measured") or model.measured[0]) not in model.measured:
+        raise SynthesisError(f"observer.measured '{obs.get('measured')}' is not a measured "
+                             "state of the model")
+    if list(model.measured) != list(ss.states) and not obs:
+        raise SynthesisError(f"{scheme} corrects the predictor with the full measured state "
                              f"(3.20c), but only {', '.join(model.measured)} is measured; "
                              "measure all states or add an observer")
     if model.input_limits is None:
         raise SynthesisError("input_limits are required: the command is saturated to them and "
                              "the division guard falls back on them")
+    return settings
+
+
+def synthesize_adaptive(an: Analysis, overrides: Mapping | None = None) -> ControllerLaw:
+    """Build the ``adaptive_smc`` ControllerLaw; see the module docstring."""
+    settings = _settings(an, overrides, "adaptive_smc")
+    if not an.minimum_phase or an.normal_form is None:
+        raise SynthesisError("the output is not minimum phase (or its normal form is unknown): "
+                             "adaptive_smc would destabilize the zero dynamics; use seom_smc")
+    model = an.model
+    nominal = model.nominal_values()
     rho = an.relative_degree
     c = sliding_coefficients(settings.get("sliding"), rho)
+    xi = [sp.sympify(e).xreplace(nominal) for e in an.lie[:rho]]
+    nf = an.normal_form
+    return assemble(an, settings, "adaptive_smc",
+                    delta=sp.Add(*[ci * e for ci, e in zip(c, xi)]),
+                    a=sp.sympify(nf.a).xreplace(nominal), b=sp.sympify(nf.b).xreplace(nominal),
+                    da=nf.da, db=nf.db, c=c, lambda_s=0.0, b_min_auto=an.b_min)
+
+
+def assemble(an: Analysis, settings: dict, scheme: str, *, delta, a, b, da, db, c, lambda_s,
+             b_min_auto, extra_settings=None) -> ControllerLaw:
+    """The ControllerLaw of the ch. 3 law (3.22)-(3.23) on the given δ, a, b.
+
+    Shared by ``adaptive_smc`` (output h) and ``seom_smc`` (output h_s, where a, b and δ
+    also depend on E = e^{-λ_s t}).
+    """
+    model = an.model
+    ss = model.state_space
+    x = ss.x
     ts = _number(settings, "sample_time", positive=True)
     beta = _number(settings, "beta", positive=True)
     k0 = _number(settings, "gain.k0")
@@ -126,41 +161,42 @@ def synthesize_adaptive(an: Analysis, overrides: Mapping | None = None) -> Contr
     bounds = settings.get("bounds")
     bounds = {"f_max": "auto", "b_min": "auto"} if bounds in (None, "auto") else dict(bounds)
     notes = []
-    x = ss.x
     nominal = model.nominal_values()
     unc_boxes = {model.symbols[k]: (p.low, p.high) for k, p in model.uncertain.items()}
     region = {xs: (model.region[s][0] - ss.operating_point[s],
                    model.region[s][1] - ss.operating_point[s])
               for s, xs in zip(ss.states, x) if s in model.region}
-    nf = an.normal_form
+    at_start = {E: sp.S.One}
     b_min = bounds.get("b_min", "auto")
     if b_min == "auto":
-        if an.b_min is None:
+        if b_min_auto is None:
             raise SynthesisError("bounds.b_min = auto needs an uncertainty section; give a number")
-        b_min = an.b_min.value
-        notes.append(f"b_min = {b_min:.6g} computed over the {an.b_min.over} (3.17)")
+        b_min = b_min_auto.value
+        notes.append(f"b_min = {b_min:.6g} computed over the {b_min_auto.over} (3.17)")
     b_min = float(b_min)
     if not b_min > 0:
         raise SynthesisError(f"b_min = {b_min:.4g} <= 0: the uncertainty of the input gain is "
                              "too large for the sliding law (3.17); the scheme does not apply")
-    if an.b_min is not None and b_min > an.b_min.value + 1e-12:
+    if b_min_auto is not None and b_min > b_min_auto.value + 1e-12:
         notes.append(f"b̂_min = {b_min:g} is larger than the computed 1 - sup|Δa/a| = "
-                     f"{an.b_min.value:.4g} over the {an.b_min.over}")
+                     f"{b_min_auto.value:.4g} over the {b_min_auto.over}")
     f_max = bounds.get("f_max", "auto")
     if f_max == "auto":
-        fm = compute_f_max(nf.a, nf.b, nf.da, nf.db, x, region, unc_boxes, nominal)
+        fm = compute_f_max(a.xreplace(at_start), b.xreplace(at_start),
+                           sp.sympify(da).xreplace(at_start), sp.sympify(db).xreplace(at_start),
+                           x, region, unc_boxes, nominal)
         f_max = fm.value
-        notes.append(f"f_max = {f_max:.6g} computed over the {fm.over} (3.16)")
+        notes.append(f"f_max = {f_max:.6g} computed over the {fm.over} (3.16)"
+                     + (" at t = 0" if lambda_s else ""))
     f_max = float(f_max)
 
-    a_op = float(nf.a.xreplace({xs: sp.S.Zero for xs in x}).xreplace(nominal).evalf(30))
+    a_op = float(a.xreplace({xs: sp.S.Zero for xs in x}).xreplace(at_start).evalf(30))
     if a_op == 0:
         raise SynthesisError("a(0) = L_g L_f^{ρ-1} h(0) = 0: the law (3.23) is singular at the "
                              "operating point")
     a_guard = A_GUARD_FRACTION * abs(a_op)
 
-    # model-format §3: an absent (or null) predictor means no predictor
-    pred = settings.get("predictor")
+    pred = settings.get("predictor")     # model-format §3: absent or null = no predictor
     use_pred = pred is not None
     steps = 0
     if use_pred:
@@ -175,14 +211,19 @@ def synthesize_adaptive(an: Analysis, overrides: Mapping | None = None) -> Contr
     rhs = [fi + gi * ss.u for fi, gi in zip(f, g)]
     lam = max(abs(complex(p)) for p in an.linearization.poles) if len(x) else 0.0
     substeps = max(1, math.ceil(ts * lam / RK4_STEP_BOUND))
-    xi = [sp.sympify(e).xreplace(nominal) for e in an.lie[:rho]]
-    delta = sp.Add(*[ci * e for ci, e in zip(c, xi)])
-    a_expr = sp.sympify(nf.a).xreplace(nominal)
-    b_expr = sp.sympify(nf.b).xreplace(nominal)
     op = [ss.operating_point[s] for s in ss.states]
-    meas_idx = [list(ss.states).index(m) for m in model.measured]
+    obs_settings = settings.get("observer")
+    measured_names = list(model.measured)
+    if obs_settings:
+        measured_names = [obs_settings.get("measured") or model.measured[0]]
+    meas_idx = [list(ss.states).index(m) for m in measured_names]
     nbuf = max(steps, 1)
-    fields = (
+    functions = {
+        "law": {"kind": "expr", "inputs": [list(x), [E]], "outputs": [delta, a, b]},
+        "pred": {"kind": "rk4", "x": list(x), "u": ss.u, "extra": [], "rhs": rhs,
+                 "steps": substeps, "h": ts / substeps},
+    }
+    fields = [
         StateField("xs", len(x), "x*: delay-free model prediction (3.20a), deviation units"),
         StateField("xt", len(x), "x~: model with the estimated delay (3.20b), deviation units"),
         StateField("ubuf", nbuf, "ring buffer of past commands u(t - k Ts), deviation units"),
@@ -190,30 +231,50 @@ def synthesize_adaptive(an: Analysis, overrides: Mapping | None = None) -> Contr
         StateField("u_last", 1, "last command, deviation units"),
         StateField("t", 1, f"time since NAME_init, {model.time_unit}"),
         StateField("delta", 1, "sliding variable of the last step (3.18), for monitoring"),
-    )
+    ]
+    xo0 = [0.0] * len(x)
+    observer = None
+    if obs_settings:
+        measured = measured_names[0]
+        from smcgen.analysis.observer import observer_gains
+        og = observer_gains(ss.states, f, x, measured, obs_settings["poles"],
+                            obs_settings["switching_gain"])
+        beta_ob = float(obs_settings["boundary_layer"])
+        m = list(ss.states).index(measured)
+        ym = sp.Symbol("y_meas", real=True)
+        z = (ym - x[m]) / beta_ob
+        sat = sp.Min(sp.Max(z, -1), 1)
+        gains = [og.gains[s] for s in ss.states]
+        functions["obs"] = {"kind": "rk4", "x": list(x), "u": ss.u, "extra": [ym],
+                            "rhs": [r + k * sat for r, k in zip(rhs, gains)],
+                            "steps": substeps, "h": ts / substeps}
+        init = obs_settings.get("initial") or {}
+        xo0 = [float(init.get(s, ss.operating_point[s])) - ss.operating_point[s]
+               for s in ss.states]
+        fields.append(StateField("xo", len(x), "sliding-observer estimate (4.56), deviation"))
+        observer = {"measured": measured, "poles": list(obs_settings["poles"]),
+                    "gains": dict(og.gains), "boundary_layer": beta_ob}
     resolved = {
-        "scheme": "adaptive_smc", "sample_time": ts, "sliding": {"c": list(c)}, "beta": beta,
+        "scheme": scheme, "sample_time": ts, "sliding": {"c": list(c)}, "beta": beta,
         "gain": {"k0": k0, "gamma": gamma}, "bounds": {"f_max": f_max, "b_min": b_min},
         "predictor": ({"delay": steps * ts, "samples": steps} if use_pred else None),
-        "input_limits": [lo, hi], "a_guard": a_guard, "rk4_substeps": substeps,
-        "title": model.title, "time_unit": model.time_unit,
+        "observer": observer, "input_limits": [lo, hi], "a_guard": a_guard,
+        "rk4_substeps": substeps, "title": model.title, "time_unit": model.time_unit,
+        **(extra_settings or {}),
     }
     return ControllerLaw(
-        name=model.name, scheme="adaptive_smc", x=tuple(x), u=ss.u,
-        functions=freeze({
-            "law": {"kind": "expr", "inputs": [list(x)], "outputs": [delta, a_expr, b_expr]},
-            "pred": {"kind": "rk4", "x": list(x), "u": ss.u, "rhs": rhs, "steps": substeps,
-                     "h": ts / substeps},
-        }),
+        name=model.name, scheme=scheme, x=tuple(x), u=ss.u, functions=freeze(functions),
         constants=freeze({"TS": ts, "BETA": beta, "K0": k0, "GAMMA": gamma, "FMAX": f_max,
                           "BMIN": b_min, "ULO": float(lo), "UHI": float(hi),
                           "UOP": float(ss.operating_point[ss.input]), "AGUARD": a_guard,
-                          "ASIGN": 1.0 if a_op > 0 else -1.0, "KMAX": K_MAX}),
+                          "ASIGN": 1.0 if a_op > 0 else -1.0, "KMAX": K_MAX,
+                          "LAMBDA_S": float(lambda_s)}),
         int_constants=freeze({"NX": len(x), "NY": len(meas_idx), "NU": 1, "NBUF": nbuf,
-                              "DELAY_STEPS": steps, "USE_PRED": int(use_pred)}),
+                              "DELAY_STEPS": steps, "USE_PRED": int(use_pred),
+                              "USE_OBS": int(observer is not None)}),
         arrays=freeze({"XOP": tuple(op),
                        "YMAX": tuple(MEASUREMENT_RANGE * max(1.0, abs(op[i])) for i in meas_idx),
-                       "MEAS_IDX": tuple(meas_idx)}),
-        state_fields=fields, measured=tuple(model.measured), states=tuple(ss.states),
+                       "MEAS_IDX": tuple(meas_idx), "XO0": tuple(xo0)}),
+        state_fields=tuple(fields), measured=tuple(measured_names), states=tuple(ss.states),
         input=ss.input, operating_point=ss.operating_point, settings=freeze(resolved),
         model_hash="", notes=tuple(notes))

@@ -51,8 +51,12 @@ def _true_values(model: ProcessModel, scenario) -> dict:
     return values
 
 
-def plant_for_scenario(model: ProcessModel, scenario) -> PlantFunctions:
-    """Numeric true plant of ``scenario`` (see module docstring)."""
+def plant_for_scenario(model: ProcessModel, scenario, measured=None) -> PlantFunctions:
+    """Numeric true plant of ``scenario`` (see module docstring).
+
+    ``measured`` lists the states the controller reads, in its y order (default: the
+    model's measured states).
+    """
     ss = model.state_space
     if ss is None:
         raise ModelError("closed-loop simulation of transfer-function processes is not "
@@ -87,8 +91,9 @@ def plant_for_scenario(model: ProcessModel, scenario) -> PlantFunctions:
                          float(d.get("from", 0.0))))
     delay = float((scenario.get("plant") or {}).get("delay", model.delay))
     shift = np.array([float(sp.sympify(e).xreplace(zero).evalf(20)) for e in f])
+    measured = list(measured or model.measured)
     return PlantFunctions(tuple(ss.states), tuple(list(ss.states).index(m) for m in
-                                                  model.measured), op,
+                                                  measured), op,
                           float(ss.operating_point[ss.input]), rhs,
                           lambda xv: float(fh(list(xv))), delay, tuple(dist), x0, shift)
 

@@ -41,12 +41,16 @@ class ReferenceController:
         self.law = law
         fl = law.functions["law"]
         x = list(law.x)
-        self._law = sp.lambdify([x], list(fl["outputs"]), "math")
+        self._law = sp.lambdify(list(fl["inputs"]), list(fl["outputs"]), "math")
         pr = law.functions["pred"]
         rhs = sp.lambdify([x, law.u], list(pr["rhs"]), "math")
         self._rhs = lambda xv, uv: rhs(xv, uv)
         self._h = float(pr["h"])
         self._steps = int(pr["steps"])
+        self._obs = None
+        if "obs" in law.functions:
+            ob = law.functions["obs"]
+            self._obs = sp.lambdify([x, law.u, list(ob["extra"])], list(ob["rhs"]), "math")
         self.c = dict(law.constants)
         self.i = dict(law.int_constants)
         self.xop = list(law.arrays["XOP"])
@@ -64,13 +68,14 @@ class ReferenceController:
         self.u_last = 0.0
         self.t = 0.0
         self.delta = 0.0
+        self.xo = list(self.law.arrays["XO0"])
         self.status = 0
 
     @property
     def state(self) -> dict:
         return {"xs": np.array(self.xs), "xt": np.array(self.xt), "ubuf": np.array(self.ubuf),
                 "k_hat": self.k_hat, "u_last": self.u_last, "t": self.t, "delta": self.delta,
-                "head": self.head,
+                "xo": np.array(self.xo), "head": self.head,
                 "status": self.status}
 
     def step(self, y) -> float:
@@ -85,10 +90,13 @@ class ReferenceController:
             x[idx] = v
         delta = 0.0
         if valid:
+            if self._obs is not None:
+                x = list(self.xo)      # the observer's estimate replaces the measurement (4.57)
             xhat = ([xv + a - b for xv, a, b in zip(x, self.xs, self.xt)] if i["USE_PRED"]
                     else x)
             try:
-                delta, a, b = (float(v) for v in self._law(xhat))
+                e = math.exp(-c["LAMBDA_S"] * self.t)
+                delta, a, b = (float(v) for v in self._law(xhat, [e]))
             except (OverflowError, ValueError, ZeroDivisionError):
                 valid = False
             else:
@@ -117,13 +125,18 @@ class ReferenceController:
         if valid:
             k = self.k_hat + c["TS"] * c["GAMMA"] * delta * delta
             self.k_hat = k if k < c["KMAX"] else c["KMAX"]
+        if i["USE_PRED"] and i["DELAY_STEPS"] > 0:
+            ud = self.ubuf[self.head]
+            self.ubuf[self.head] = cmd
+            self.head = (self.head + 1) % i["NBUF"]
+        else:
+            ud = cmd
+        if self._obs is not None:
+            m = self.meas[0]
+            ym = float(y[0]) - self.xop[m] if valid else self.xo[m]
+            obs = self._obs
+            self.xo = _rk4(lambda xv, uv: obs(xv, uv, [ym]), self.xo, ud, self._h, self._steps)
         if i["USE_PRED"]:
-            if i["DELAY_STEPS"] > 0:
-                ud = self.ubuf[self.head]
-                self.ubuf[self.head] = cmd
-                self.head = (self.head + 1) % i["NBUF"]
-            else:
-                ud = cmd
             self.xs = _rk4(self._rhs, self.xs, cmd, self._h, self._steps)
             self.xt = _rk4(self._rhs, self.xt, ud, self._h, self._steps)
         self.u_last = cmd

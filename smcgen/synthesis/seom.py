@@ -1,0 +1,95 @@
+"""Synthesis of ``seom_smc``: the ch. 3 law on a statically equivalent output (thesis ch. 4).
+
+In: an :class:`~smcgen.ir.Analysis` of a non-minimum-phase state-space process whose
+ε-redesign (Fig. 4.2) passed. Out: a :class:`~smcgen.ir.ControllerLaw`.
+
+The auxiliary output h_e = h + Σ ε_j Ψ_j (4.4) is minimum phase; the SEOM
+y_s = h_s(x, t) = h + (h_e − h) e^{−λ_s t} (4.11) starts as y_e and becomes y. With
+E = e^{−λ_s t} (computed from the controller's clock), for relative degree 1:
+
+    δ = h_s = h + E Σ ε_j Ψ_j
+    a = L_g h_s = L_g h + E (L_g h_e − L_g h)
+    b = L_f h_s + ∂h_s/∂t = L_f h + E (L_f h_e − L_f h) − λ_s E (h_e − h)
+
+and the law (4.25)-(4.34) is that of ch. 3 (see :mod:`smcgen.synthesis.adaptive`).
+∂h_s/∂t is part of b: δ̇ along the closed loop must include it (the thesis writes
+L_f h_s only; docs/decisions.md). a(0, t) vanishes at the singular time when L_g h and
+L_g h_e have opposite signs: the division guard of the generated step handles it.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import sympy as sp
+
+from smcgen.analysis.bounds import b_min as compute_b_min
+from smcgen.analysis.lie import lie_derivative
+from smcgen.analysis.seom import DEFAULT_LAMBDA_S
+from smcgen.errors import SynthesisError
+from smcgen.ir import Analysis, ControllerLaw
+from smcgen.symbolic import Undecidable, vanishes
+from smcgen.synthesis.adaptive import E, _settings, assemble, sliding_coefficients
+
+__all__ = ["synthesize_seom"]
+
+
+def synthesize_seom(an: Analysis, overrides: Mapping | None = None) -> ControllerLaw:
+    """Build the ``seom_smc`` ControllerLaw; see the module docstring."""
+    settings = _settings(an, overrides, "seom_smc")
+    se = an.seom
+    if se is None or se.epsilon is None:
+        raise SynthesisError("seom_smc needs the zero assignment of the analysis (ε); "
+                             + (se.note if se is not None and se.note else
+                                "the process has fewer than 2 states"))
+    for key in ("zeros", "shift", "samples", "max_iterations"):
+        if key in ((overrides or {}).get("seom") or {}):
+            raise SynthesisError(f"seom.{key} cannot be overridden per scenario (it changes "
+                                 "the analysis); set it in the model's controller section")
+    if se.redesign is not None and not se.redesign.passed:
+        raise SynthesisError("the ε-redesign did not make h_e minimum phase over the uncertain "
+                             "ranges (see `smcgen analyze`); give other seom.zeros or shift")
+    model = an.model
+    ss = model.state_space
+    x = ss.x
+    nominal = model.nominal_values()
+    fixed = {model.symbols[k]: v for k, v in model.parameters.items()}
+    f = [sp.sympify(e).xreplace(nominal) for e in ss.f]
+    g = [sp.sympify(e).xreplace(nominal) for e in ss.g]
+    df = [sp.sympify(e).xreplace(fixed) for e in ss.df]
+    dg = [sp.sympify(e).xreplace(fixed) for e in ss.dg]
+    h = sp.sympify(ss.h).xreplace(nominal)
+    lam = float((settings.get("seom") or {}).get("lambda_s", DEFAULT_LAMBDA_S))
+    if lam < 0:
+        raise SynthesisError("seom.lambda_s must be >= 0")
+    extra = sp.Add(*[e * p for e, p in zip(se.epsilon, se.psi)])     # h_e − h
+    he = h + extra
+    lg_he = lie_derivative(he, g, x)
+    try:
+        rel1 = not vanishes(lg_he)
+    except Undecidable:
+        rel1 = True
+    if not rel1:
+        raise SynthesisError("the auxiliary output h_e has relative degree > 1; seom_smc "
+                             "implements the relative-degree-1 case of the thesis")
+    c = sliding_coefficients(settings.get("sliding"), 1)
+    hs = h + E * extra
+    lg_h = lie_derivative(h, g, x)
+    lf_h = lie_derivative(h, f, x)
+    a = lg_h + E * (lg_he - lg_h)
+    b = lf_h + E * (lie_derivative(he, f, x) - lf_h) - lam * E * extra
+    da = lie_derivative(hs, dg, x)
+    db = lie_derivative(hs, df, x)
+    bmin_auto = None
+    if model.uncertain:
+        unc_boxes = {model.symbols[k]: (p.low, p.high) for k, p in model.uncertain.items()}
+        region = {xs: (model.region[s][0] - ss.operating_point[s],
+                       model.region[s][1] - ss.operating_point[s])
+                  for s, xs in zip(ss.states, x) if s in model.region}
+        bmin_auto = compute_b_min(a.xreplace({E: 1}), da.xreplace({E: 1}), x, region,
+                                  unc_boxes, nominal)
+    seom_info = {"epsilon": list(se.epsilon), "lambda_s": lam,
+                 "desired_zeros": [[complex(z).real, complex(z).imag] for z in se.desired_zeros],
+                 "singular_time": se.singular_time, "margin_lost_time": se.margin_lost_time}
+    law = assemble(an, settings, "seom_smc", delta=c[0] * hs, a=a, b=b, da=da, db=db, c=c,
+                   lambda_s=lam, b_min_auto=bmin_auto, extra_settings={"seom": seom_info})
+    return law
