@@ -125,20 +125,25 @@ def main() -> None:
         check = run_scenario(model, "nominal", work / "build")[1]["iae"]
 
         env = dict(os.environ)
-        cold = []
-        for i in range(3):
-            d = work / f"cold{i}"
-            t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "smcgen.cli", "compile", str(MODEL), "-o",
-                            str(d)], check=True, capture_output=True, cwd=ROOT, env=env)
-            cold.append(time.perf_counter() - t0)
-        hit = []
-        for _ in range(5):
-            t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "smcgen.cli", "compile", str(MODEL), "-o",
-                            str(work / "cold0")], check=True, capture_output=True, cwd=ROOT,
-                           env=env)
-            hit.append(time.perf_counter() - t0)
+        compile_times = {}
+        for label, path in (("ch. 3", MODEL),
+                            ("ch. 4 (with ε-redesign)", ROOT / "models" /
+                             "ch4_vdv_nonisothermal.yaml")):
+            cold = []
+            for i in range(3):
+                d = work / f"cold{i}-{path.stem}"
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, "-m", "smcgen.cli", "compile", str(path), "-o",
+                                str(d)], check=True, capture_output=True, cwd=ROOT, env=env)
+                cold.append(time.perf_counter() - t0)
+            hit = []
+            for _ in range(5):
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, "-m", "smcgen.cli", "compile", str(path), "-o",
+                                str(work / f"cold0-{path.stem}")], check=True,
+                               capture_output=True, cwd=ROOT, env=env)
+                hit.append(time.perf_counter() - t0)
+            compile_times[label] = (statistics.median(cold), statistics.median(hit))
 
     rows += [
         ("Python reference step", f"{t_ref * 1e6:.2f} µs", "", ""),
@@ -158,8 +163,11 @@ def main() -> None:
          f"compiled runner {t_pyref / t_whole:.0f}x faster", ">= 100x"),
         ("Python loop + compiled step", f"{t_pyc * 1e3:.0f} ms",
          f"compiled runner {t_pyc / t_whole:.0f}x faster", ""),
-        ("compile, fresh process, cold", f"{statistics.median(cold):.2f} s", "", "<= 2 s"),
-        ("compile, fresh process, cache hit", f"{statistics.median(hit):.3f} s", "", "<= 0.3 s"),
+        ("compile ch. 3, fresh process, cold", f"{compile_times['ch. 3'][0]:.2f} s", "",
+         "<= 2 s"),
+        ("compile ch. 4, fresh process, cold",
+         f"{compile_times['ch. 4 (with ε-redesign)'][0]:.2f} s", "with the ε-redesign", "<= 4 s"),
+        ("compile ch. 3, cache hit", f"{compile_times['ch. 3'][1]:.3f} s", "", "<= 0.3 s"),
         ("(check) nominal IAE", f"{check:.4f}", "", ""),
     ]
     w = max(len(r[0]) for r in rows)

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import tempfile
+import textwrap
 from pathlib import Path
 
 from smcgen.sim.plots import plot_scenario
@@ -78,15 +80,16 @@ def write_report(out_dir, *, title: str, time_unit: str, output: str, input_name
     groups: dict = {}
     for name in results:
         fig = scenarios[name].get("figure")
-        groups.setdefault(f"fig{fig.replace('.', '_')}" if fig else name, []).append(name)
+        stem = "fig" + re.sub(r"[^0-9A-Za-z]+", "_", fig).strip("_") if fig else name
+        groups.setdefault(stem, []).append(name)
     for stem, names in groups.items():
         fig = scenarios[names[0]].get("figure")
         label = f" (thesis Fig. {fig})" if fig else ""
-        what = " vs ".join(scenarios[n].get("title", n) for n in names)
-        if len(what) > 90:
-            what = f"{len(names)} scenarios"
+        # several scenarios share the axes and are told apart by the legend
+        what = scenarios[names[0]].get("title", names[0]) if len(names) == 1 else ""
+        full = textwrap.fill(f"{title}{': ' + what if what else ''}{label}", 90)
         runs = {scenarios[n].get("title", n): results[n][0] for n in names}
-        path = plot_scenario(out / f"{stem}.png", runs, title=f"{title}: {what}{label}",
+        path = plot_scenario(out / f"{stem}.png", runs, title=full,
                              time_unit=time_unit, output=output, input_name=input_name,
                              input_op=input_op)
         files.append(path)
