@@ -197,3 +197,34 @@ def test_singular_time_warning(runs):
     _, _, settings = runs["nominal"]
     assert any("b_min margin is lost" in w for w in settings["warnings"])
     assert not any("singular time" in w for w in settings["warnings"])   # 2 h < 2.31 h
+
+
+def test_running_into_the_singular_time_is_guarded(model, tmp_path):
+    """Past t* = 2.31 h, L_g h_s(0, t) = 0: the step flags the guard and stays bounded."""
+    from dataclasses import replace
+
+    from smcgen.ir import freeze, thaw
+    sc = thaw(model.scenarios)
+    sc["long"] = {**sc["nominal"], "horizon": 2.6}
+    res, met, settings = run_scenario(replace(model, scenarios=freeze(sc)), "long", tmp_path)
+    assert any("singular time" in w for w in settings["warnings"])
+    near = (res.t > 2.2) & (res.t < 2.45)
+    assert np.any(res.status[near] & 4)                    # division guard around t*
+    assert np.all(np.isfinite(res.u))
+    lo, hi = settings["input_limits"]
+    assert res.u.min() >= lo - 1e-12 and res.u.max() <= hi + 1e-12
+
+
+def test_observer_with_the_chapter_3_scheme(tmp_path):
+    """The observer is available to adaptive_smc too: ch. 3 CSTR measuring only x2."""
+    from dataclasses import replace
+
+    from smcgen.ir import freeze, thaw
+    m3 = load_model(MODELS / "ch3_cstr.yaml")
+    sc = thaw(m3.scenarios)
+    sc["observed"] = {**sc["nominal"], "controller": {"observer": {
+        "measured": "x2", "poles": [-3.0], "switching_gain": 1.0, "boundary_layer": 0.05}}}
+    res, met, settings = run_scenario(replace(m3, scenarios=freeze(sc)), "observed", tmp_path)
+    assert settings["observer"]["measured"] == "x2"
+    t01 = settled_within(res.t, res.y, 0.01)
+    assert t01 is not None and t01 < 30
