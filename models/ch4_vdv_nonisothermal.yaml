@@ -85,6 +85,20 @@ scenarios:
     horizon: 0.5
     initial: {CA: CA_op - 0.7, CB: CB_op - 0.2, T: T_op + 1.0}
     plant: {e_f: 0.1, e_g: 0.4}
+  open_loop_corner_hi_lo:
+    title: open loop, e_f = 0.3, e_g = 0.2
+    figure: "4.3"
+    open_loop: true
+    horizon: 0.5
+    initial: {CA: CA_op - 0.7, CB: CB_op - 0.2, T: T_op + 1.0}
+    plant: {e_f: 0.3, e_g: 0.2}
+  open_loop_corner_lo_lo:
+    title: open loop, e_f = 0.1, e_g = 0.2
+    figure: "4.3"
+    open_loop: true
+    horizon: 0.5
+    initial: {CA: CA_op - 0.7, CB: CB_op - 0.2, T: T_op + 1.0}
+    plant: {e_f: 0.1, e_g: 0.2}
   open_loop_seom:
     title: open loop, y_s for lambda_s = 5, 15, 30
     figure: "4.4"
