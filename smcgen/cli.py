@@ -45,6 +45,16 @@ def _parser() -> argparse.ArgumentParser:
                    help="print the metrics as JSON (model-format.md §8)")
     s.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show tracebacks on errors")
+    i = sub.add_parser("identify", help="fit a FOPDT/SOPDT model to step-response data")
+    i.add_argument("data", help="step-response CSV (t,u,y) or a model file with a "
+                                "transfer_function")
+    i.add_argument("--model", choices=["fopdt", "sopdt", "sopdt_zero"], default="sopdt",
+                   help="model structure (default: sopdt)")
+    i.add_argument("--json", action="store_true", help="print model-format §7 JSON")
+    i.add_argument("--out", help="write a model file with the fit and a controller section")
+    i.add_argument("--plot", help="write a PNG of data and fit")
+    i.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show tracebacks on errors")
     g = sub.add_parser("regenerate", help="emit the C of every shipped model into generated/")
     g.add_argument("--models", default="models", help="folder of model files (default: models)")
     g.add_argument("--out", default="generated", help="output folder (default: generated)")
@@ -53,6 +63,46 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show tracebacks on errors")
     return p
+
+
+def _identify(args) -> int:
+    import re
+    from pathlib import Path
+
+    from smcgen.errors import ModelError
+    from smcgen.model.identify import identify, model_text, plot_fit, step_from_data, step_from_tf
+    path = Path(args.data)
+    time_unit, limits = "time unit", None
+    if path.suffix.lower() == ".csv":
+        from smcgen.model import load_step_response
+        t, y = step_from_data(load_step_response(path))
+    else:
+        from smcgen.pipeline import load_model
+        model = load_model(path)
+        if model.transfer is None or len(model.transfer) != 1:
+            raise ModelError("identification from a model file needs a SISO transfer_function",
+                             None, str(path))
+        t, y = step_from_tf(model.transfer[0][0], source=str(path))
+        time_unit, limits = model.time_unit, model.input_limits
+    res = identify(args.model, t, y, source=path.name)
+    if args.out:
+        out = Path(args.out)
+        name = re.sub(r"[^a-z0-9_]+", "_", out.stem.lower()).strip("_") or "identified"
+        if not name[0].isalpha():
+            name = "m_" + name
+        out.write_text(model_text(res, name, time_unit, limits), encoding="utf-8")
+    if args.plot:
+        plot_fit(res, args.plot, time_unit)
+    if args.json:
+        sys.stdout.write(json.dumps(res.json(), indent=2) + "\n")
+        return 0
+    print(f"{res.kind.upper()} fit of {path.name}: "
+          + ", ".join(f"{k} = {v:.6g}" for k, v in res.params.items())
+          + f"; NRMSE {100 * res.nrmse:.3f} %")
+    for f in (args.out, args.plot):
+        if f:
+            print(f"wrote {f}")
+    return 0
 
 
 def _regenerate(args) -> int:
@@ -130,7 +180,7 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
         return {"analyze": _analyze, "compile": _compile, "simulate": _simulate,
-                "regenerate": _regenerate}[args.command](args)
+                "regenerate": _regenerate, "identify": _identify}[args.command](args)
     except (ModelError, AnalysisError, SynthesisError) as exc:
         # the model file is invalid, or asks for something the method cannot do
         if args.debug:
