@@ -9,10 +9,13 @@ transfer_function:
   num: [1.0]
   den: [1.0, 5.0, 10.0, 10.0, 5.0, 1.0]     # (s + 1)^5
   theta: 2.0
+identify: sopdt          # fit a SOPDT to the step response for the ch. 2 design
 input_limits: [-1, 1]
 controller:
   scheme: sopdt_smc
+  sample_time: 0.1
   sliding: {Q: [[0.3, 0.0], [0.0, 1.2]]}    # c1 = 0.6, c2 = 1.2 (2.14)
   alpha: 0.1
   beta: 0.4
   delta: 0.25
+  predictor: {}          # the identified delay, rounded to whole samples

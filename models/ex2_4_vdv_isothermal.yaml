@@ -37,7 +37,9 @@ design_model:     # identified non-minimum-phase SOPDT with zero (2.20)
 
 controller:
   scheme: sopdt_smc
+  sample_time: 0.01
   sliding: {Q: [[40.0, 0.0], [0.0, 0.01]]}
   alpha: 0.1
   beta: 0.4
   delta: 0.3
+  predictor: {}          # the equivalent delay 1.2292, rounded to whole samples

@@ -100,6 +100,7 @@ class StateSpace:
     residual_relative: tuple       # |F_i| / largest term of F_i, floats
     eta: tuple | None              # user-given η (deviation), or None
     uncertainty_given: bool
+    output_op: float = 0.0         # H(X_op): the output's absolute value at the operating point
 
 
 @dataclass(frozen=True)

@@ -152,6 +152,11 @@ def compile_runner(model, out_dir, overrides=None):
     return ctrl, CompiledRunner(lib, model.name, int(ctrl.manifest["sizes"]["NY"]))
 
 
+def merge_settings_lazy(base, overrides):
+    from smcgen.synthesis.settings import merge_settings
+    return merge_settings(base, overrides) if base is not None else None
+
+
 def run_scenario(model, name: str, out_dir, controller: str = "runner"):
     """Simulate one scenario: returns (SimResult, metrics dict, controller settings).
 
@@ -173,10 +178,14 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
         return _open_loop(model, name, sc)
     overrides = sc.get("controller") or None
     runner = None
+    scheme = (merge_settings_lazy(model.controller, overrides) or {}).get("scheme")
+    if controller == "runner" and (model.state_space is None
+                                   or scheme in ("sopdt_smc", "fopdt_smc")):
+        controller = "compiled"      # the compiled runner covers the nonlinear schemes
     if controller == "reference":
-        from smcgen.synthesis.reference import ReferenceController
+        from smcgen.synthesis.reference import make_reference
         law = synthesize(model, overrides)
-        ctrl = ReferenceController(law)
+        ctrl = make_reference(law)
         settings = dict(law.settings)
         measured = list(law.measured)
     elif controller == "runner":
@@ -191,11 +200,13 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
     sp_cfg = sc.get("setpoint", 0.0)
     value, at = ((sp_cfg, 0.0) if isinstance(sp_cfg, (int, float))
                  else (sp_cfg["value"], sp_cfg.get("at", 0.0)))
-    if value != 0.0:
+    if value != 0.0 and settings["scheme"] not in ("sopdt_smc", "fopdt_smc"):
         raise SynthesisError(f"scenario {name}: setpoint changes are not supported by "
                              f"{settings['scheme']} (a regulator); remove 'setpoint'")
     plant = plant_for_scenario(model, sc, measured)
-    rate = float(max(abs(complex(p)) for p in analyze(model).linearization.poles))
+    an = analyze(model)
+    poles = an.linearization.poles if an.linearization is not None else an.tf.poles
+    rate = float(max((abs(complex(p)) for p in poles), default=1.0))
     ts, horizon = float(settings["sample_time"]), float(sc["horizon"])
     if runner is not None:
         from smcgen.synthesis.plant import plant_model, scenario_parameters
@@ -206,7 +217,8 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
                          u_limits=tuple(settings["input_limits"]))
     else:
         res = run_closed_loop(plant, ctrl, ts, horizon, measurement=sc.get("measurement"),
-                              fastest_rate=rate, u_limits=tuple(settings["input_limits"]))
+                              fastest_rate=rate, u_limits=tuple(settings["input_limits"]),
+                              setpoint=float(value), setpoint_at=float(at))
     met = metrics(res)
     met["final_abs_error"] = float(np.abs(res.y[-1] - res.r[-1]))
     seom_info = settings.get("seom") or {}

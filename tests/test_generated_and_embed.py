@@ -1,6 +1,7 @@
 """generated/ is up to date, and the embedding example reproduces the Python closed loop."""
 from __future__ import annotations
 
+import json
 import shutil
 import subprocess
 
@@ -18,9 +19,11 @@ def test_generated_folder_is_not_stale():
     assert ("ch3_cstr", "ok") in rows
     for name, status in rows:
         if status == "ok":
-            files = sorted(p.name for p in (ROOT / "generated" / name).iterdir())
-            assert files == sorted([f"{name}.c", f"{name}.h", f"{name}_casadi.c",
-                                    f"{name}.manifest.json"])   # no binaries committed
+            folder = ROOT / "generated" / name
+            manifest = json.loads((folder / f"{name}.manifest.json").read_text())
+            files = sorted(p.name for p in folder.iterdir())
+            assert files == sorted(manifest["files"] + [f"{name}.manifest.json"])
+            assert not any(f.endswith((".so", ".o")) for f in files)   # no binaries committed
 
 
 def test_regenerate_writes_and_detects_changes(tmp_path):

@@ -26,8 +26,35 @@ from smcgen.ir import ControllerLaw, GeneratedCode, thaw
 
 __all__ = ["generate", "TEMPLATES"]
 
-TEMPLATES = {"adaptive_smc": "nonlinear_smc.c.tmpl", "seom_smc": "nonlinear_smc.c.tmpl"}
-_NOTES = {"adaptive_smc": "", "seom_smc": " on the statically equivalent output, ch. 4"}
+TEMPLATES = {"adaptive_smc": "nonlinear_smc.c.tmpl", "seom_smc": "nonlinear_smc.c.tmpl",
+             "sopdt_smc": "linear_smc.c.tmpl", "fopdt_smc": "linear_smc.c.tmpl"}
+_NOTES = {"adaptive_smc": "", "seom_smc": " on the statically equivalent output, ch. 4",
+          "sopdt_smc": "", "fopdt_smc": ""}
+_LINEAR = ("sopdt_smc", "fopdt_smc")
+
+# The law of the linear schemes, in C (the template holds predictor, guards and buffer).
+_LAW = {
+    "sopdt_smc": ("2.2-2.19", """\
+        /* output correction (2.4), sliding function (2.16), bound (2.19), law (2.15) */
+        double xh1 = s->xs[0] + yd - s->xt[0], xh2 = s->xs[1];
+        double dmax = D1 * A1 * fabs(xh1) + D2 * A2 * fabs(xh2) + D3 * B1 * UBAR;
+        delta = C1 * (xh1 - s->r[0]) + C2 * xh2;
+        sat = delta / BETA;
+        if (sat > 1.0) sat = 1.0; else if (sat < -1.0) sat = -1.0;
+        cmd = (A1 * xh1 + (A2 - C1 / C2) * xh2) / B1 - (ALPHA + C2 * dmax) * sat / (B1 * C2);""",
+                  ""),
+    "fopdt_smc": ("2.23-2.31", """\
+        /* corrected prediction of the output, sliding function on the integral state,
+         * bound (2.31), law (2.27) with the r/K feed-forward of the equivalent control */
+        double xh2 = s->xs[0] + yd - s->xt[0];
+        double wmax = D1 * AA * fabs(xh2) + D2 * BB * UBAR;
+        delta = C1 * s->xint[0] + C2 * (xh2 - s->r[0]);
+        sat = delta / BETA;
+        if (sat > 1.0) sat = 1.0; else if (sat < -1.0) sat = -1.0;
+        cmd = ((AA * C2 - C1) * xh2 + C1 * s->r[0] - (ALPHA + C2 * wmax) * sat) / (BB * C2);""",
+                  """\
+            s->xint[0] += TS * (s->xs[0] + yd - s->xt[0] - s->r[0]);"""),
+}
 
 
 def _template(name: str) -> Template:
@@ -87,12 +114,14 @@ def generate(law: ControllerLaw) -> GeneratedCode:
     if law.scheme not in TEMPLATES:
         raise CodegenError(f"no C template for scheme {law.scheme}")
     funcs = _casadi_functions(law)
-    with tempfile.TemporaryDirectory() as tmp:
-        cg = ca.CodeGenerator(f"{name}_casadi.c", {"with_header": False, "verbose": False})
-        for fn in funcs:
-            cg.add(fn)
-        cg.generate(str(Path(tmp)) + "/")
-        casadi_c = (Path(tmp) / f"{name}_casadi.c").read_bytes()
+    casadi_c = None
+    if funcs:
+        with tempfile.TemporaryDirectory() as tmp:
+            cg = ca.CodeGenerator(f"{name}_casadi.c", {"with_header": False, "verbose": False})
+            for fn in funcs:
+                cg.add(fn)
+            cg.generate(str(Path(tmp)) + "/")
+            casadi_c = (Path(tmp) / f"{name}_casadi.c").read_bytes()
     sizes = {f"OBS_SZ_{k}": 1 for k in ("ARG", "RES", "IW", "W")}
     for fn in funcs:
         key = fn.name()[len(name) + 1:].upper()
@@ -100,6 +129,8 @@ def generate(law: ControllerLaw) -> GeneratedCode:
                       f"{key}_SZ_IW": max(1, fn.sz_iw()), f"{key}_SZ_W": max(1, fn.sz_w())})
     ic = dict(law.int_constants)
     consts = [f"#define {k} {_f(v)}" for k, v in law.constants.items()]
+    if law.scheme in _LINEAR:
+        consts.append(f"#define YMAX {_f(law.arrays['YMAX'][0])}")
     consts += [f"#define {k} {int(v)}" for k, v in ic.items()
                if k not in ("NX", "NY", "NU", "NBUF")]
     lo, hi = law.constants["ULO"], law.constants["UHI"]
@@ -111,6 +142,12 @@ def generate(law: ControllerLaw) -> GeneratedCode:
     state_doc.append("head, status: ring-buffer index, status bits of the last step")
     y_doc = [f"y[{j}] = {m} (operating value {law.operating_point[m]!r})"
              for j, m in enumerate(law.measured)]
+    linear = law.scheme in _LINEAR
+    extra_api = ""
+    if linear:
+        y_doc = [f"y[0] = the process output (operating value {law.constants['YOP']!r})"]
+        extra_api = ("\n/* setpoint of the output, absolute units (default: operating value) */"
+                     f"\n{name}_API int {name}_set_setpoint({name}_state *s, double r);")
     subst = {
         "NAME": name, "SCHEME": law.scheme, "VERSION": __version__, "HASH": law.model_hash,
         "TITLE": str(law.settings.get("title", name)), "TIME_UNIT":
@@ -124,6 +161,14 @@ def generate(law: ControllerLaw) -> GeneratedCode:
         "YMAX": ", ".join(_f(v) for v in law.arrays["YMAX"]),
         "MEAS_IDX": ", ".join(str(int(v)) for v in law.arrays["MEAS_IDX"]),
         "VERSION_STRING": version_string, "SCHEME_NOTE": _NOTES[law.scheme],
+        "EXTRA_API": extra_api,
+        "EQUATIONS": _LAW[law.scheme][0] if linear else "",
+        "LAW": _LAW[law.scheme][1] if linear else "",
+        "LAW_COMMIT": _LAW[law.scheme][2] if linear else "",
+        "DESIGN": ", ".join(f"{k} = {v}" for k, v in
+                            dict(law.settings.get("design_model") or {}).items()),
+        "PHI": ", ".join(_f(v) for v in law.arrays.get("PHI", ())),
+        "GAM": ", ".join(_f(v) for v in law.arrays.get("GAM", ())),
         "XO0": ", ".join(_f(v) for v in law.arrays["XO0"]), **sizes,
     }
     try:
@@ -131,8 +176,9 @@ def generate(law: ControllerLaw) -> GeneratedCode:
         source = _template(TEMPLATES[law.scheme]).substitute(subst)
     except KeyError as exc:  # pragma: no cover - template and emitter out of step
         raise CodegenError(f"template placeholder {exc} has no value") from None
-    files = {f"{name}.h": header.encode(), f"{name}.c": source.encode(),
-             f"{name}_casadi.c": casadi_c}
+    files = {f"{name}.h": header.encode(), f"{name}.c": source.encode()}
+    if casadi_c is not None:
+        files[f"{name}_casadi.c"] = casadi_c
     digest = hashlib.sha256()
     for fname in sorted(files):
         digest.update(fname.encode() + b"\0" + files[fname] + b"\0")

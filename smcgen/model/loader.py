@@ -151,6 +151,13 @@ def _transfer_function(ctx: _Ctx, path, names: dict) -> TransferFunction:
     return TransferFunction(form, tuple(num), tuple(den), theta, freeze(fl))
 
 
+def transfer_function_from_spec(spec, source: str = "<scenario>") -> TransferFunction:
+    """A TransferFunction from a plain mapping (e.g. a scenario's plant override)."""
+    from smcgen.ir import thaw
+    doc = Document({"tf": thaw(spec)}, source, {})
+    return _transfer_function(_Ctx(doc), ("tf",), {})
+
+
 def _check_names(ctx: _Ctx, data: dict) -> None:
     seen: dict[str, str] = {}
     for section in ("parameters", "uncertain", "states", "input", "let"):
@@ -265,7 +272,8 @@ def _state_space(ctx: _Ctx, data: dict, params: dict, psyms: dict, uncertain: di
     if H.has(u):
         raise ctx.error(("output",), f"the output depends on the input '{uname}'; it must "
                                      "be a function of the states only")
-    h = H - H.xreplace({**zero, **nominal})
+    H_op = H.xreplace({**zero, **nominal})
+    h = H - H_op
     if not any(h.has(xs) for xs in x):
         raise ctx.error(("output",), "the output does not depend on any state; name a state "
                                      "or a formula of states")
@@ -283,7 +291,7 @@ def _state_space(ctx: _Ctx, data: dict, params: dict, psyms: dict, uncertain: di
         states=tuple(states), input=uname, x=x, u=u, operating_point=freeze(op_float),
         f=tuple(f_list), g=tuple(g_list), df=tuple(df), dg=tuple(dg), h=h,
         residual=tuple(residual), residual_relative=tuple(rel), eta=eta,
-        uncertainty_given=bool(unc))
+        uncertainty_given=bool(unc), output_op=to_float(H_op))
 
 
 def _check_references(ctx: _Ctx, data: dict, states: list, params: dict, uncertain: dict):

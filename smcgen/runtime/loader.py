@@ -80,6 +80,10 @@ class CompiledController:
                                     f"'{man['version_string']}': the library is stale or from "
                                     "another model; recompile")
         self._lib = lib
+        self._setpoint = getattr(lib, f"{n}_set_setpoint", None)
+        if self._setpoint is not None:
+            self._setpoint.argtypes = [ctypes.c_void_p, ctypes.c_double]
+            self._setpoint.restype = ctypes.c_int
         self._struct = _struct_type(n, man["state_fields"])()
         if ctypes.sizeof(self._struct) != size():
             raise StaleLibraryError(f"state layout of {path} does not match its manifest")
@@ -106,6 +110,12 @@ class CompiledController:
         """``NAME_init``: back to the operating point."""
         self._init(self._sp)
         self.status = 0
+
+    def set_setpoint(self, r: float) -> None:
+        """Output setpoint in absolute units (linear schemes; ``NAME_set_setpoint``)."""
+        if self._setpoint is None:
+            raise AttributeError(f"{self.name}: this scheme has no setpoint input (a regulator)")
+        self._setpoint(self._sp, float(r))
 
     def step(self, y) -> float:
         """One sample: measured values (absolute units, manifest order) -> input (absolute)."""

@@ -101,7 +101,7 @@ def run_closed_loop(plant, controller, ts: float, horizon: float, *, setpoint: f
     K = np.zeros(n_steps)
     x = plant.x0.astype(float).copy()
     meas_idx = list(plant.measured_idx)
-    pert = measurement_perturbation(t, len(meas_idx), measurement)
+    pert = measurement_perturbation(t, len(meas_idx) or 1, measurement)
     dist = plant.disturbances
 
     def applied(j):
@@ -114,6 +114,7 @@ def run_closed_loop(plant, controller, ts: float, horizon: float, *, setpoint: f
                 d[idx] += val
         return d
 
+    setpoint_sent = setpoint == 0.0
     for k in range(n_steps):
         tk = t[k]
         X[k] = x
@@ -121,7 +122,13 @@ def run_closed_loop(plant, controller, ts: float, horizon: float, *, setpoint: f
         if u_sequence is not None:
             U[k] = float(u_sequence[k])
         else:
-            yv = plant.operating_point[meas_idx] + x[meas_idx] + pert[k]
+            if not setpoint_sent and tk >= setpoint_at - 1e-12:
+                controller.set_setpoint(plant.output_op + setpoint)
+                setpoint_sent = True
+            if plant.measure is not None:
+                yv = plant.measure(x) + pert[k]
+            else:
+                yv = plant.operating_point[meas_idx] + x[meas_idx] + pert[k]
             U[k] = controller.step(yv) - plant.input_op
             S[k] = controller.status
             st = controller.state

@@ -36,6 +36,8 @@ class PlantFunctions:
     disturbances: tuple             # (state index, value, from)
     x0: np.ndarray                  # initial deviation state
     equilibrium_shift: np.ndarray   # f_p(0): non-zero when the physics moved the equilibrium
+    measure: Callable | None = None  # x -> measured values (absolute), when not states
+    output_op: float = 0.0          # absolute value of the output at the operating point
 
 
 def _true_values(model: ProcessModel, scenario) -> dict:
@@ -51,16 +53,46 @@ def _true_values(model: ProcessModel, scenario) -> dict:
     return values
 
 
+def _tf_plant(model: ProcessModel, scenario) -> PlantFunctions:
+    """State-space realization (controllable canonical form) of a SISO transfer function."""
+    from scipy import signal
+
+    from smcgen.model.loader import transfer_function_from_spec
+    plant = scenario.get("plant") or {}
+    if len(model.transfer) != 1 or len(model.transfer[0]) != 1:
+        raise ModelError("closed-loop simulation of transfer matrices is not available yet",
+                         None, model.source)
+    tf = (transfer_function_from_spec(plant["transfer_function"], model.source)
+          if "transfer_function" in plant else model.transfer[0][0])
+    num, den = np.array(tf.num, float), np.array(tf.den, float)
+    if len(num) >= len(den):
+        raise ModelError("the plant transfer function must be strictly proper", None,
+                         model.source)
+    A, B, C, _ = signal.tf2ss(num, den)
+    b = B.ravel()
+    c = C.ravel()
+
+    def rhs(xv, uv):
+        return A @ xv + b * uv
+
+    n = A.shape[0]
+    delay = float(plant.get("delay", tf.theta))
+    if scenario.get("disturbances"):
+        raise ModelError("state disturbances are not defined for a transfer-function plant",
+                         None, model.source)
+    return PlantFunctions(("y",), (), np.zeros(n), 0.0, rhs, lambda xv: float(c @ xv), delay,
+                          (), np.zeros(n), np.zeros(n), measure=lambda xv: np.array([c @ xv]))
+
+
 def plant_for_scenario(model: ProcessModel, scenario, measured=None) -> PlantFunctions:
     """Numeric true plant of ``scenario`` (see module docstring).
 
     ``measured`` lists the states the controller reads, in its y order (default: the
-    model's measured states).
+    model's measured states); ``["y"]`` means the process output.
     """
     ss = model.state_space
     if ss is None:
-        raise ModelError("closed-loop simulation of transfer-function processes is not "
-                         "available yet", None, model.source)
+        return _tf_plant(model, scenario)
     values = _true_values(model, scenario)
     x = list(ss.x)
     zero = {xi: sp.S.Zero for xi in x}
@@ -92,10 +124,19 @@ def plant_for_scenario(model: ProcessModel, scenario, measured=None) -> PlantFun
     delay = float((scenario.get("plant") or {}).get("delay", model.delay))
     shift = np.array([float(sp.sympify(e).xreplace(zero).evalf(20)) for e in f])
     measured = list(measured or model.measured)
+
+    def out(xv):
+        return float(fh(list(xv)))
+
+    if measured == ["y"]:
+        y_op = float(ss.output_op)
+        return PlantFunctions(tuple(ss.states), (), op, float(ss.operating_point[ss.input]),
+                              rhs, out, delay, tuple(dist), x0, shift,
+                              measure=lambda xv: np.array([y_op + out(xv)]), output_op=y_op)
     return PlantFunctions(tuple(ss.states), tuple(list(ss.states).index(m) for m in
                                                   measured), op,
                           float(ss.operating_point[ss.input]), rhs,
-                          lambda xv: float(fh(list(xv))), delay, tuple(dist), x0, shift)
+                          out, delay, tuple(dist), x0, shift)
 
 
 @dataclass(frozen=True)

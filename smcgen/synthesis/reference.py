@@ -15,7 +15,8 @@ import sympy as sp
 
 from smcgen.ir import ControllerLaw
 
-__all__ = ["ReferenceController", "STATUS_BAD_MEASUREMENT", "STATUS_SATURATED",
+__all__ = ["ReferenceController", "LinearReference", "make_reference", "STATUS_BAD_MEASUREMENT",
+           "STATUS_SATURATED",
            "STATUS_A_GUARD"]
 
 STATUS_BAD_MEASUREMENT = 1   # non-finite/out-of-range measurement or intermediate: held
@@ -145,3 +146,97 @@ class ReferenceController:
             self.delta = delta
         self.status = flags
         return cmd + c["UOP"]
+
+
+class LinearReference:
+    """The ``sopdt_smc`` / ``fopdt_smc`` step in plain Python (mirrors linear_smc.c.tmpl)."""
+
+    def __init__(self, law: ControllerLaw):
+        self.law = law
+        self.c = dict(law.constants)
+        self.i = dict(law.int_constants)
+        n = self.i["NX"]
+        self.phi = [list(law.arrays["PHI"][k * n:(k + 1) * n]) for k in range(n)]
+        self.gam = list(law.arrays["GAM"])
+        self.sopdt = law.scheme == "sopdt_smc"
+        self.reset()
+
+    def reset(self) -> None:
+        n = self.i["NX"]
+        self.xs, self.xt = [0.0] * n, [0.0] * n
+        self.ubuf = [0.0] * self.i["NBUF"]
+        self.head = 0
+        self.xint = self.r = self.u_last = self.t = self.delta = 0.0
+        self.status = 0
+
+    def set_setpoint(self, r: float) -> None:
+        self.r = r - self.c["YOP"]
+
+    @property
+    def state(self) -> dict:
+        return {"xs": np.array(self.xs), "xt": np.array(self.xt), "ubuf": np.array(self.ubuf),
+                "xint": self.xint, "r": self.r, "u_last": self.u_last, "t": self.t,
+                "delta": self.delta, "head": self.head, "status": self.status,
+                "k_hat": 0.0}
+
+    def _advance(self, x, u):
+        n = len(x)
+        return [self.gam[i] * u + sum(self.phi[i][j] * x[j] for j in range(n))
+                for i in range(n)]
+
+    def step(self, y) -> float:
+        c = self.c
+        flags, valid = 0, True
+        yd = float(y[0]) - c["YOP"]
+        if not math.isfinite(yd) or abs(yd) > self.law.arrays["YMAX"][0]:
+            valid = False
+        cmd = delta = 0.0
+        if valid:
+            if self.sopdt:
+                xh1 = self.xs[0] + yd - self.xt[0]
+                xh2 = self.xs[1]
+                dmax = (c["D1"] * c["A1"] * abs(xh1) + c["D2"] * c["A2"] * abs(xh2)
+                        + c["D3"] * c["B1"] * c["UBAR"])
+                delta = c["C1"] * (xh1 - self.r) + c["C2"] * xh2
+                sat = max(-1.0, min(1.0, delta / c["BETA"]))
+                cmd = ((c["A1"] * xh1 + (c["A2"] - c["C1"] / c["C2"]) * xh2) / c["B1"]
+                       - (c["ALPHA"] + c["C2"] * dmax) * sat / (c["B1"] * c["C2"]))
+            else:
+                xh2 = self.xs[0] + yd - self.xt[0]
+                wmax = c["D1"] * c["AA"] * abs(xh2) + c["D2"] * c["BB"] * c["UBAR"]
+                delta = c["C1"] * self.xint + c["C2"] * (xh2 - self.r)
+                sat = max(-1.0, min(1.0, delta / c["BETA"]))
+                cmd = (((c["AA"] * c["C2"] - c["C1"]) * xh2 + c["C1"] * self.r
+                        - (c["ALPHA"] + c["C2"] * wmax) * sat) / (c["BB"] * c["C2"]))
+            if not (math.isfinite(cmd) and math.isfinite(delta)):
+                valid = False
+            elif not self.sopdt:
+                self.xint += c["TS"] * (self.xs[0] + yd - self.xt[0] - self.r)
+        if not valid:
+            cmd = self.u_last
+            flags |= STATUS_BAD_MEASUREMENT
+        if cmd > c["UHI"]:
+            cmd, flags = c["UHI"], flags | STATUS_SATURATED
+        elif cmd < c["ULO"]:
+            cmd, flags = c["ULO"], flags | STATUS_SATURATED
+        if self.i["USE_PRED"] and self.i["DELAY_STEPS"] > 0:
+            ud = self.ubuf[self.head]
+            self.ubuf[self.head] = cmd
+            self.head = (self.head + 1) % self.i["NBUF"]
+        else:
+            ud = cmd
+        self.xs = self._advance(self.xs, cmd)
+        self.xt = self._advance(self.xt, ud)
+        self.u_last = cmd
+        self.t += c["TS"]
+        if valid:
+            self.delta = delta
+        self.status = flags
+        return cmd + c["UOP"]
+
+
+def make_reference(law: ControllerLaw):
+    """The Python reference controller of ``law``'s scheme."""
+    if law.scheme in ("sopdt_smc", "fopdt_smc"):
+        return LinearReference(law)
+    return ReferenceController(law)

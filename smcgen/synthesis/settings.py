@@ -21,6 +21,11 @@ ADAPTIVE_DEFAULTS = {
 }
 
 
+#: Settings whose forms exclude each other (``sliding: {c}`` or ``{Q}``): an override
+#: replaces them whole instead of merging.
+REPLACED_WHOLE = ("sliding",)
+
+
 def merge_settings(base: Mapping | None, overrides: Mapping | None) -> dict:
     """Deep-merge ``overrides`` into ``base``; a None value deletes the key.
 
@@ -34,7 +39,7 @@ def merge_settings(base: Mapping | None, overrides: Mapping | None) -> dict:
     for k, v in (thaw(overrides) if overrides else {}).items():
         if v is None:
             out.pop(k, None)
-        elif isinstance(v, dict) and isinstance(out.get(k), dict):
+        elif isinstance(v, dict) and isinstance(out.get(k), dict) and k not in REPLACED_WHOLE:
             out[k] = merge_settings(out[k], v)
         else:
             out[k] = copy.deepcopy(v)
