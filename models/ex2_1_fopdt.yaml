@@ -19,9 +19,11 @@ scenarios:                   # setpoint step r = 0.5 (SPEC §3.6: the thesis giv
     figure: "2.2"
     horizon: 100
     setpoint: {value: 0.5, at: 0}
+    compare: [camacho_2000]
   mismatch:
     title: plant 1.5 e^(-4s)/(2s+1)
     figure: "2.3"
     horizon: 100
     setpoint: {value: 0.5, at: 0}
+    compare: [camacho_2000]
     plant: {transfer_function: {K: 1.5, tau: 2.0, theta: 4.0}}

@@ -29,6 +29,8 @@ def report_json(results: dict) -> dict:
         entry = {"controller": {k: met[k] for k in METRIC_KEYS} | {
             "status_flags": met["status_flags"]}, "status_flags": met["status_flags"],
             "scheme": settings.get("scheme")}
+        for bname, (_, bmet) in (settings.get("baselines") or {}).items():
+            entry[bname] = {k: bmet[k] for k in METRIC_KEYS}
         out[name] = entry
     return {"scenarios": out}
 
@@ -45,10 +47,13 @@ def metrics_markdown(title: str, results: dict, scenarios) -> str:
     cols = ["scenario", "figure", *METRIC_KEYS, "status_flags"]
     lines = [f"# {title}: closed-loop metrics", "",
              "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    for name, (_, met, _) in results.items():
+    for name, (_, met, settings) in results.items():
         fig = scenarios[name].get("figure", "")
         row = [name, str(fig)] + [_fmt(met[k]) for k in METRIC_KEYS] + [str(met["status_flags"])]
         lines.append("| " + " | ".join(row) + " |")
+        for bname, (_, bmet) in (settings.get("baselines") or {}).items():
+            row = [f"↳ {bname}", ""] + [_fmt(bmet[k]) for k in METRIC_KEYS] + ["—"]
+            lines.append("| " + " | ".join(row) + " |")
     lines += ["", "iae, ise: integral of |e|, e²; settling_time: within 2 % of the initial error "
               "for the rest of the horizon (— if never); tv_u: total variation of u "
               "(chattering); u in deviation units; status_flags: 1 bad measurement held, "
@@ -88,7 +93,12 @@ def write_report(out_dir, *, title: str, time_unit: str, output: str, input_name
         # several scenarios share the axes and are told apart by the legend
         what = scenarios[names[0]].get("title", names[0]) if len(names) == 1 else ""
         full = textwrap.fill(f"{title}{': ' + what if what else ''}{label}", 90)
-        runs = {scenarios[n].get("title", n): results[n][0] for n in names}
+        runs = {}
+        for n in names:
+            runs[scenarios[n].get("title", n)] = results[n][0]
+            for bname, (bres, _) in (results[n][2].get("baselines") or {}).items():
+                runs[f"{bname} ({scenarios[n].get('title', n)})" if len(names) > 1
+                     else bname] = bres
         path = plot_scenario(out / f"{stem}.png", runs, title=full,
                              time_unit=time_unit, output=output, input_name=input_name,
                              input_op=input_op)

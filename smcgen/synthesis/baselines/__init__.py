@@ -1,0 +1,48 @@
+"""Baseline controllers run beside smcgen's on the same scenarios (SPEC §3.7).
+
+Each is a Python controller with the generated controllers' interface
+(``step(y) -> u`` in absolute units, ``status``, ``state``, ``set_setpoint``). Names for a
+scenario's ``compare:`` list: ``camacho_2000``, ``camacho_2003`` (FOPDT SMC, with its
+internal model), ``pi_blt`` (PI tuned by smcgen with Luyben's BLT method).
+"""
+from __future__ import annotations
+
+from smcgen.errors import SynthesisError
+from smcgen.synthesis.baselines.camacho import CamachoSMC, two_point_fopdt
+from smcgen.synthesis.baselines.pi import PIController, blt_tuning
+
+__all__ = ["BASELINES", "make_baseline", "fopdt_for_baselines"]
+
+BASELINES = ("camacho_2000", "camacho_2003", "pi_blt")
+
+
+def fopdt_for_baselines(model) -> tuple[float, float, float]:
+    """(K, τ, θ): the process's FOPDT model, else the two-point fit of its step response."""
+    from smcgen.analysis.tf import analyze_tf
+    from smcgen.model.identify import step_from_tf
+    tf = model.design_model or (model.transfer[0][0] if model.transfer else None)
+    if tf is None:
+        raise SynthesisError("the baselines need a transfer function (or design_model)")
+    if tf.form.value == "fopdt":
+        p = tf.params
+        return p["K"], p["tau"], p["theta"]
+    if tf.form.value == "sopdt_zero":
+        eq = analyze_tf(tf).equivalent
+        from smcgen.ir import TFForm, TransferFunction, freeze
+        tf = TransferFunction(TFForm.SOPDT, (eq["b1"],), (1.0, eq["a2"], eq["a1"]), eq["theta"],
+                              freeze({}))
+    t, y = step_from_tf(tf)
+    return two_point_fopdt(t, y)
+
+
+def make_baseline(name: str, model, ts: float, limits, y_op: float, u_op: float):
+    """A fresh baseline controller for ``model``."""
+    if name in ("camacho_2000", "camacho_2003"):
+        K, tau, theta = fopdt_for_baselines(model)
+        return CamachoSMC(K, tau, theta, ts, limits, y_op, u_op,
+                          internal_model=name == "camacho_2003")
+    if name == "pi_blt":
+        K, tau, theta = fopdt_for_baselines(model)
+        tun = blt_tuning([[(K, tau, theta)]])
+        return PIController(tun.Kc, tun.tau_i, ts, limits, y_op, u_op)
+    raise SynthesisError(f"unknown baseline '{name}'; available: {', '.join(BASELINES)}")

@@ -1,0 +1,82 @@
+"""Thesis chapter 2 claims on metrics, against the Camacho & Smith (2000) baseline, and the
+BLT tuning of Luyben (1986) for Wood-Berry.
+
+Figures in brackets are an independent prototype's (issue #5); ours differ in value (the
+horizon and discretisation of that prototype are not known) but not in ordering.
+"""
+from __future__ import annotations
+
+import math
+
+import pytest
+from conftest import MODELS
+
+from smcgen.pipeline import load_model, run_scenario
+from smcgen.synthesis.baselines.camacho import two_point_fopdt
+from smcgen.synthesis.baselines.pi import blt_tuning, ultimate_gain_fopdt
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ch2")
+    res = {}
+    for name in ("ex2_1_fopdt", "ex2_2_sopdt", "ex2_3_high_order"):
+        model = load_model(MODELS / f"{name}.yaml")
+        for sc in model.scenarios:
+            res[(name, sc)] = run_scenario(model, sc, out)
+    return res
+
+
+@pytest.mark.parametrize("case", [("ex2_1_fopdt", "nominal"), ("ex2_1_fopdt", "mismatch"),
+                                  ("ex2_2_sopdt", "nominal"), ("ex2_2_sopdt", "mismatch"),
+                                  ("ex2_3_high_order", "nominal"),
+                                  ("ex2_3_high_order", "mismatch")])
+def test_proposed_smc_beats_camacho_on_iae_and_smoothness(runs, case):
+    # [2.1: 7.2 vs 10.3 nominal, 17.3 vs 25.4 mismatch; 2.3: 3.7 vs 6.0]
+    _, met, settings = runs[case]
+    _, cam = settings["baselines"]["camacho_2000"]
+    assert met["iae"] < cam["iae"]
+    assert met["tv_u"] < cam["tv_u"]
+
+
+def test_example_2_3_iae_close_to_the_prototype(runs):
+    _, met, settings = runs[("ex2_3_high_order", "nominal")]
+    assert met["iae"] == pytest.approx(3.7, rel=0.1)
+
+
+def test_example_2_2_optimal_surface_is_smoother_not_faster(runs):
+    # the thesis's "better performance" of the optimal surface holds for smoothness only
+    _, opt, _ = runs[("ex2_2_sopdt", "nominal")]
+    _, arb, _ = runs[("ex2_2_sopdt", "arbitrary_c")]
+    assert opt["tv_u"] < arb["tv_u"]
+    assert opt["overshoot"] <= arb["overshoot"]
+    assert arb["iae"] < 0.8 * opt["iae"]         # ~30 % lower IAE with the arbitrary c
+
+
+def test_blt_reproduces_luyben_for_wood_berry():
+    model = load_model(MODELS / "ex2_5_wood_berry.yaml")
+    rows = [[(e.params["K"], e.params["tau"], e.params["theta"]) for e in row]
+            for row in model.transfer]
+    tun = blt_tuning(rows)
+    assert abs(tun.Kc[0]) == pytest.approx(0.375, rel=0.03)
+    assert abs(tun.Kc[1]) == pytest.approx(0.075, rel=0.03)
+    assert tun.tau_i[0] == pytest.approx(8.29, rel=0.03)
+    assert tun.tau_i[1] == pytest.approx(23.6, rel=0.03)
+    assert tun.F == pytest.approx(2.55, rel=0.03)
+    assert tun.max_lcm_db == pytest.approx(4.0, abs=1e-6)      # 2n dB, n = 2
+
+
+def test_ultimate_gain_is_where_the_phase_is_minus_pi():
+    K, tau, theta = 12.8, 16.7, 1.0
+    ku, pu = ultimate_gain_fopdt(K, tau, theta)
+    w = 2 * math.pi / pu
+    assert theta * w + math.atan(tau * w) == pytest.approx(math.pi, rel=1e-12)
+    assert ku * K / math.sqrt(1 + (tau * w) ** 2) == pytest.approx(1.0, rel=1e-12)
+
+
+def test_two_point_fit_of_a_fopdt_is_exact():
+    import numpy as np
+    t = np.linspace(0, 60, 60001)
+    y = np.where(t >= 3, 2.0 * (1 - np.exp(-(t - 3) / 5.0)), 0.0)
+    K, tau, theta = two_point_fopdt(t, y)
+    assert (K, tau, theta) == pytest.approx((2.0, 5.0, 3.0), rel=1e-3)
