@@ -10,9 +10,41 @@ transfer_matrix:
   - [{K: 6.6, tau: 10.9, theta: 7.0}, {K: 19.4, tau: 14.4, theta: 3.0}]
 controller:
   scheme: decentralized_smc
+  sample_time: 0.1
   pairing: auto
   decoupler: inverted
   sliding: {c: [0.0, 1.0]}
   alpha: 0.5
   beta: 5.0
   w_max: 1.0
+  predictor: {}          # each loop's delay theta_ii
+scenarios:                   # a unit setpoint step in the top composition y1
+  decoupled:
+    title: decentralized SMC, inverted decouplers
+    figure: "2.12"
+    horizon: 100
+    setpoint: {value: [1.0, 0.0], at: 0}
+    compare: [pi_blt]
+  undecoupled:
+    title: decentralized SMC without decouplers
+    figure: "2.12"
+    horizon: 100
+    setpoint: {value: [1.0, 0.0], at: 0}
+    controller: {decoupler: none}
+  variation_decoupled:
+    title: plant K +25 %, tau -25 %, theta +50 %
+    figure: "2.13"
+    horizon: 100
+    setpoint: {value: [1.0, 0.0], at: 0}
+    plant: {transfer_matrix_scale: {K: 1.25, tau: 0.75, theta: 1.5}}
+    compare: [pi_blt]
+  feed_disturbance:
+    title: unit feed disturbance at t = 50
+    figure: "2.14"
+    horizon: 150
+    disturbances:
+      - transfer_functions: [{K: 3.8, tau: 14.9, theta: 8.1}, {K: 4.9, tau: 13.2, theta: 3.4}]
+        value: 1.0
+        from: 50
+    controller: {w_max: 1.2, beta: 0.02}
+    compare: [pi_blt]

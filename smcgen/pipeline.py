@@ -176,6 +176,8 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
     sc = model.scenarios[name]
     if sc.get("open_loop"):
         return _open_loop(model, name, sc)
+    if model.transfer is not None and len(model.transfer) > 1:
+        return _matrix_scenario(model, name, sc, out_dir, controller)
     overrides = sc.get("controller") or None
     runner = None
     scheme = (merge_settings_lazy(model.controller, overrides) or {}).get("scheme")
@@ -240,6 +242,52 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
             warnings.append(f"scenario {name}: horizon {horizon:g} reaches t = {t_crit:.3g} "
                             f"{model.time_unit}, where {what}")
     settings["warnings"] = warnings
+    return res, met, settings
+
+
+def _matrix_scenario(model, name, sc, out_dir, controller):
+    """A scenario of an n×n transfer-matrix process (decentralized_smc and baselines)."""
+    from smcgen.ir import thaw
+    from smcgen.sim.tf_matrix import MatrixPlant, matrix_metrics, run_matrix_loop
+    overrides = sc.get("controller") or None
+    if controller == "reference":
+        from smcgen.synthesis.reference import make_reference
+        law = synthesize(model, overrides)
+        ctrl, settings = make_reference(law), dict(law.settings)
+    else:
+        ctrl = compile(model, controller_dir(out_dir, model.name, overrides), overrides)
+        settings = dict(ctrl.manifest["settings"])
+    plant_cfg = thaw(sc.get("plant") or {})
+    scale = plant_cfg.get("transfer_matrix_scale", {})
+    elements = tuple(tuple((e.params["K"] * scale.get("K", 1.0),
+                            e.params["tau"] * scale.get("tau", 1.0),
+                            e.theta * scale.get("theta", 1.0)) for e in row)
+                     for row in model.transfer)
+    dist, dval, dfrom = (), 0.0, 0.0
+    for d in sc.get("disturbances") or []:
+        if "transfer_functions" in d:
+            dist = tuple((t["K"], t["tau"], t["theta"]) for t in d["transfer_functions"])
+            dval, dfrom = float(d.get("value", 1.0)), float(d.get("from", 0.0))
+    plant = MatrixPlant(elements, dist, dval, dfrom)
+    sp_cfg = sc.get("setpoint", 0.0)
+    value, at = ((sp_cfg, 0.0) if isinstance(sp_cfg, (int, float))
+                 else (sp_cfg["value"], sp_cfg.get("at", 0.0)))
+    n = len(elements)
+    spv = list(value) if isinstance(value, (list, tuple)) else [float(value)] + [0.0] * (n - 1)
+    ts, horizon = float(settings["sample_time"]), float(sc["horizon"])
+    limits = tuple(settings["input_limits"])
+    res = run_matrix_loop(plant, ctrl, ts, horizon, setpoint=spv, setpoint_at=at,
+                          u_limits=limits, measurement=sc.get("measurement"))
+    met = matrix_metrics(res)
+    baselines = {}
+    for bname in sc.get("compare") or []:
+        from smcgen.synthesis.baselines import make_matrix_baseline
+        base = make_matrix_baseline(bname, model, ts, limits)
+        bres = run_matrix_loop(plant, base, ts, horizon, setpoint=spv, setpoint_at=at,
+                               u_limits=limits, measurement=sc.get("measurement"))
+        baselines[bname] = (bres, matrix_metrics(bres))
+    settings["baselines"] = baselines
+    settings["warnings"] = []
     return res, met, settings
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from conftest import MODELS
 
@@ -75,8 +76,48 @@ def test_ultimate_gain_is_where_the_phase_is_minus_pi():
 
 
 def test_two_point_fit_of_a_fopdt_is_exact():
-    import numpy as np
     t = np.linspace(0, 60, 60001)
     y = np.where(t >= 3, 2.0 * (1 - np.exp(-(t - 3) / 5.0)), 0.0)
     K, tau, theta = two_point_fopdt(t, y)
     assert (K, tau, theta) == pytest.approx((2.0, 5.0, 3.0), rel=1e-3)
+
+
+@pytest.fixture(scope="module")
+def wood_berry(tmp_path_factory):
+    model = load_model(MODELS / "ex2_5_wood_berry.yaml")
+    out = tmp_path_factory.mktemp("wb")
+    return {sc: run_scenario(model, sc, out) for sc in model.scenarios}
+
+
+def test_wood_berry_decoupled_beats_undecoupled_and_blt_pi(wood_berry):
+    # total IAE [8.6 vs 90 vs 21]
+    _, dec, settings = wood_berry["decoupled"]
+    _, undec, _ = wood_berry["undecoupled"]
+    _, blt = settings["baselines"]["pi_blt"]
+    assert dec["iae"] < blt["iae"] < undec["iae"] or dec["iae"] < undec["iae"] < blt["iae"]
+    assert dec["iae"] == pytest.approx(8.6, rel=0.1)
+    assert blt["iae"] == pytest.approx(21, rel=0.15)
+    assert abs(undec["final_error"]) > 0.1               # the undecoupled loop's offset
+    assert abs(dec["final_error"]) < 0.01                # inverted decouplers: offset-free
+
+
+def test_wood_berry_variation_stays_stable(wood_berry):
+    res, met, _ = wood_berry["variation_decoupled"]
+    tail = res.y[res.t > 80]
+    assert abs(met["final_error"]) < 0.1 and np.ptp(tail, axis=0).max() < 0.05
+
+
+def test_decentralized_compiled_equals_reference(tmp_path):
+    from smcgen.pipeline import generate, synthesize
+    from smcgen.runtime import build, load
+    from smcgen.synthesis.reference import make_reference
+    law = synthesize(load_model(MODELS / "ex2_5_wood_berry.yaml"))
+    c, ref = load(build(generate(law), tmp_path)), make_reference(law)
+    c.set_setpoint([0.5, -0.2])
+    ref.set_setpoint([0.5, -0.2])
+    rng = np.random.default_rng(3)
+    for _ in range(1000):
+        y = 0.2 * rng.standard_normal(2)
+        u1, u2 = c.step(y), ref.step(y)
+        assert np.allclose(u1, u2, rtol=1e-12, atol=1e-12)
+        assert c.status == ref.status

@@ -27,9 +27,10 @@ from smcgen.ir import ControllerLaw, GeneratedCode, thaw
 __all__ = ["generate", "TEMPLATES"]
 
 TEMPLATES = {"adaptive_smc": "nonlinear_smc.c.tmpl", "seom_smc": "nonlinear_smc.c.tmpl",
-             "sopdt_smc": "linear_smc.c.tmpl", "fopdt_smc": "linear_smc.c.tmpl"}
+             "sopdt_smc": "linear_smc.c.tmpl", "fopdt_smc": "linear_smc.c.tmpl",
+             "decentralized_smc": "decentralized_smc.c.tmpl"}
 _NOTES = {"adaptive_smc": "", "seom_smc": " on the statically equivalent output, ch. 4",
-          "sopdt_smc": "", "fopdt_smc": ""}
+          "sopdt_smc": "", "fopdt_smc": "", "decentralized_smc": ""}
 _LINEAR = ("sopdt_smc", "fopdt_smc")
 
 # The law of the linear schemes, in C (the template holds predictor, guards and buffer).
@@ -132,9 +133,9 @@ def generate(law: ControllerLaw) -> GeneratedCode:
     if law.scheme in _LINEAR:
         consts.append(f"#define YMAX {_f(law.arrays['YMAX'][0])}")
     consts += [f"#define {k} {int(v)}" for k, v in ic.items()
-               if k not in ("NX", "NY", "NU", "NBUF")]
+               if k not in ("NX", "NY", "NU", "NBUF", "NLOOP")]
     lo, hi = law.constants["ULO"], law.constants["UHI"]
-    uop = law.constants["UOP"]
+    uop = law.constants.get("UOP", 0.0)
     version_string = f"smcgen {__version__} {name} {law.model_hash}"
     fields = [f"    double {f.name}[{f.length}];  /* {f.doc.replace('NAME', name)} */"
               for f in law.state_fields]
@@ -144,6 +145,10 @@ def generate(law: ControllerLaw) -> GeneratedCode:
              for j, m in enumerate(law.measured)]
     linear = law.scheme in _LINEAR
     extra_api = ""
+    if law.scheme == "decentralized_smc":
+        y_doc = [f"y[{i}] = output {i + 1} (deviation units)" for i in range(ic["NY"])]
+        extra_api = ("\n/* setpoint of output i (0-based), deviation units */"
+                     f"\n{name}_API int {name}_set_setpoint({name}_state *s, int i, double r);")
     if linear:
         y_doc = [f"y[0] = the process output (operating value {law.constants['YOP']!r})"]
         extra_api = ("\n/* setpoint of the output, absolute units (default: operating value) */"
@@ -169,6 +174,12 @@ def generate(law: ControllerLaw) -> GeneratedCode:
                             dict(law.settings.get("design_model") or {}).items()),
         "PHI": ", ".join(_f(v) for v in law.arrays.get("PHI", ())),
         "GAM": ", ".join(_f(v) for v in law.arrays.get("GAM", ())),
+        "AA": ", ".join(_f(v) for v in law.arrays.get("AA", ())),
+        "BB": ", ".join(_f(v) for v in law.arrays.get("BB", ())),
+        "MDEC": ", ".join(_f(v) for v in law.arrays.get("MDEC", ())),
+        "DELAY": ", ".join(str(int(v)) for v in law.arrays.get("DELAY", ())),
+        "PAIR": ", ".join(str(int(v)) for v in law.arrays.get("PAIR", ())),
+        "PAIRING": str(list(law.settings.get("pairing") or [])),
         "XO0": ", ".join(_f(v) for v in law.arrays["XO0"]), **sizes,
     }
     try:

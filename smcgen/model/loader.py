@@ -311,7 +311,8 @@ def _check_references(ctx: _Ctx, data: dict, states: list, params: dict, uncerta
                 raise ctx.error(base + ("initial", k), f"'{k}' is not a state; initial values "
                                                        f"are given per state", at_key=True)
         for k in sc.get("plant", {}) or {}:
-            if k not in ("delay", "transfer_function") and k not in params and k not in uncertain:
+            if k not in ("delay", "transfer_function", "transfer_matrix_scale") \
+                    and k not in params and k not in uncertain:
                 raise ctx.error(base + ("plant", k), f"'{k}' is not a parameter; plant "
                                                      "overrides name parameters, uncertain "
                                                      "parameters or 'delay'", at_key=True)
@@ -342,7 +343,7 @@ def _resolve_scenarios(ctx: _Ctx, data: dict, const_names: dict) -> dict:
         if "plant" in sc:
             plant = {}
             for k, v in sc["plant"].items():
-                if isinstance(v, Mapping) or k == "transfer_function":
+                if isinstance(v, Mapping) or k in ("transfer_function", "transfer_matrix_scale"):
                     plant[k] = v
                 else:
                     plant[k] = to_float(ctx.const(base + ("plant", k), const_names, k))

@@ -81,8 +81,10 @@ class CompiledController:
                                     "another model; recompile")
         self._lib = lib
         self._setpoint = getattr(lib, f"{n}_set_setpoint", None)
+        self._multi = man["scheme"] == "decentralized_smc"
         if self._setpoint is not None:
-            self._setpoint.argtypes = [ctypes.c_void_p, ctypes.c_double]
+            self._setpoint.argtypes = ([ctypes.c_void_p, ctypes.c_int, ctypes.c_double]
+                                       if self._multi else [ctypes.c_void_p, ctypes.c_double])
             self._setpoint.restype = ctypes.c_int
         self._struct = _struct_type(n, man["state_fields"])()
         if ctypes.sizeof(self._struct) != size():
@@ -115,7 +117,11 @@ class CompiledController:
         """Output setpoint in absolute units (linear schemes; ``NAME_set_setpoint``)."""
         if self._setpoint is None:
             raise AttributeError(f"{self.name}: this scheme has no setpoint input (a regulator)")
-        self._setpoint(self._sp, float(r))
+        if self._multi:
+            for i, v in enumerate(np.atleast_1d(np.asarray(r, float))):
+                self._setpoint(self._sp, i, float(v))
+        else:
+            self._setpoint(self._sp, float(r))
 
     def step(self, y) -> float:
         """One sample: measured values (absolute units, manifest order) -> input (absolute)."""
@@ -123,7 +129,7 @@ class CompiledController:
         for i in range(self.ny):
             buf[i] = y[i]
         self.status = self._step(self._sp, self._yp, self._up)
-        return self._u[0]
+        return self._u[0] if self.nu == 1 else np.array(self._u[:])
 
     @property
     def state(self):

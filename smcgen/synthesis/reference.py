@@ -235,8 +235,89 @@ class LinearReference:
         return cmd + c["UOP"]
 
 
+class DecentralizedReference:
+    """The ``decentralized_smc`` step in plain Python (mirrors decentralized_smc.c.tmpl)."""
+
+    def __init__(self, law: ControllerLaw):
+        self.law = law
+        self.c = dict(law.constants)
+        self.a = dict(law.arrays)
+        self.n = law.int_constants["NX"]
+        self.dmax = law.int_constants["NBUF"]
+        self.reset()
+
+    def reset(self) -> None:
+        n = self.n
+        self.xs, self.xt, self.xint = [0.0] * n, [0.0] * n, [0.0] * n
+        self.r, self.u_last, self.delta = [0.0] * n, [0.0] * n, [0.0] * n
+        self.ubuf = [0.0] * (n * self.dmax)
+        self.head = 0
+        self.t = 0.0
+        self.status = 0
+
+    def set_setpoint(self, r) -> None:
+        self.r = [float(v) for v in np.atleast_1d(r)]
+
+    @property
+    def state(self) -> dict:
+        return {"xs": np.array(self.xs), "xt": np.array(self.xt), "delta": np.array(self.delta),
+                "k_hat": 0.0, "ubuf": np.array(self.ubuf), "head": self.head}
+
+    def step(self, y):
+        c, a, n, dm = self.c, self.a, self.n, self.dmax
+        y = [float(v) for v in y]
+        valid = all(math.isfinite(v) for v in y)
+        flags = 0
+        v = [0.0] * n
+        delta = [0.0] * n
+        if valid:
+            for i in range(n):
+                xh2 = self.xs[i] + y[i] - self.xt[i]
+                w = (c["WMAX"] if c["WMAX"] >= 0.0 else
+                     c["D1"] * a["AA"][i] * abs(xh2) + c["D2"] * a["BB"][i] * c["UBAR"])
+                delta[i] = c["C1"] * self.xint[i] + c["C2"] * (xh2 - self.r[i])
+                sat = max(-1.0, min(1.0, delta[i] / c["BETA"]))
+                v[i] = (((a["AA"][i] * c["C2"] - c["C1"]) * xh2 + c["C1"] * self.r[i]
+                         - (c["ALPHA"] + c["C2"] * w) * sat) / (a["BB"][i] * c["C2"]))
+                if not math.isfinite(v[i]):
+                    valid = False
+        ul = [0.0] * n
+        for i in range(n):
+            if valid:
+                acc = 0.0
+                for j in range(n):
+                    acc += a["MDEC"][i * n + j] * v[j]
+                ul[i] = acc
+            else:
+                ul[i] = self.u_last[i]
+            if ul[i] > c["UHI"]:
+                ul[i], flags = c["UHI"], flags | STATUS_SATURATED
+            elif ul[i] < c["ULO"]:
+                ul[i], flags = c["ULO"], flags | STATUS_SATURATED
+        if not valid:
+            flags |= STATUS_BAD_MEASUREMENT
+        out = [0.0] * n
+        for i in range(n):
+            if valid:
+                self.xint[i] += c["TS"] * (self.xs[i] + y[i] - self.xt[i] - self.r[i])
+                self.delta[i] = delta[i]
+            d = a["DELAY"][i]
+            ud = self.ubuf[i * dm + (self.head + dm - d) % dm] if d > 0 else ul[i]
+            self.ubuf[i * dm + self.head] = ul[i]
+            self.xs[i] = a["PHI"][i] * self.xs[i] + a["GAM"][i] * ul[i]
+            self.xt[i] = a["PHI"][i] * self.xt[i] + a["GAM"][i] * ud
+            self.u_last[i] = ul[i]
+            out[a["PAIR"][i]] = ul[i]
+        self.head = (self.head + 1) % dm
+        self.t += c["TS"]
+        self.status = flags
+        return np.array(out)
+
+
 def make_reference(law: ControllerLaw):
     """The Python reference controller of ``law``'s scheme."""
+    if law.scheme == "decentralized_smc":
+        return DecentralizedReference(law)
     if law.scheme in ("sopdt_smc", "fopdt_smc"):
         return LinearReference(law)
     return ReferenceController(law)

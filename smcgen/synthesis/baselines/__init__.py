@@ -11,7 +11,7 @@ from smcgen.errors import SynthesisError
 from smcgen.synthesis.baselines.camacho import CamachoSMC, two_point_fopdt
 from smcgen.synthesis.baselines.pi import PIController, blt_tuning
 
-__all__ = ["BASELINES", "make_baseline", "fopdt_for_baselines"]
+__all__ = ["BASELINES", "make_baseline", "make_matrix_baseline", "fopdt_for_baselines"]
 
 BASELINES = ("camacho_2000", "camacho_2003", "pi_blt")
 
@@ -46,3 +46,13 @@ def make_baseline(name: str, model, ts: float, limits, y_op: float, u_op: float)
         tun = blt_tuning([[(K, tau, theta)]])
         return PIController(tun.Kc, tun.tau_i, ts, limits, y_op, u_op)
     raise SynthesisError(f"unknown baseline '{name}'; available: {', '.join(BASELINES)}")
+
+
+def make_matrix_baseline(name: str, model, ts: float, limits):
+    """A multi-loop baseline for an n×n transfer matrix (diagonal pairing)."""
+    if name != "pi_blt":
+        raise SynthesisError(f"baseline '{name}' is not available for transfer matrices "
+                             "(available: pi_blt)")
+    rows = [[(e.params["K"], e.params["tau"], e.theta) for e in row] for row in model.transfer]
+    tun = blt_tuning(rows)
+    return PIController(tun.Kc, tun.tau_i, ts, limits)
