@@ -18,13 +18,15 @@ controller:
   beta: 5.0
   w_max: 1.0
   predictor: {}          # each loop's delay theta_ii
+baselines:                   # Sequential PI settings of the thesis (ki = Kc/tau_I)
+  pi_sequential: {kc: [0.61, 0.09], ki: [0.065, 0.016]}
 scenarios:                   # a unit setpoint step in the top composition y1
   decoupled:
     title: decentralized SMC, inverted decouplers
     figure: "2.12"
     horizon: 100
     setpoint: {value: [1.0, 0.0], at: 0}
-    compare: [pi_blt]
+    compare: [pi_blt, pi_sequential]
   undecoupled:
     title: decentralized SMC without decouplers
     figure: "2.12"
@@ -37,7 +39,7 @@ scenarios:                   # a unit setpoint step in the top composition y1
     horizon: 100
     setpoint: {value: [1.0, 0.0], at: 0}
     plant: {transfer_matrix_scale: {K: 1.25, tau: 0.75, theta: 1.5}}
-    compare: [pi_blt]
+    compare: [pi_blt, pi_sequential]
   feed_disturbance:
     title: unit feed disturbance at t = 50
     figure: "2.14"

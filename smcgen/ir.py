@@ -137,6 +137,7 @@ class ProcessModel:
     design_model: TransferFunction | None  # low-order model for the ch. 2 schemes, if given
     lines: Mapping                 # dotted key path -> line number, for messages
     digest: str = ""               # sha256 of the model file's bytes
+    baselines: Mapping = field(default_factory=lambda: MappingProxyType({}))  # settings
 
     def nominal_values(self) -> dict:
         """Parameter symbol -> nominal exact value, uncertain ones included."""

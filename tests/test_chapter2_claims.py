@@ -121,3 +121,15 @@ def test_decentralized_compiled_equals_reference(tmp_path):
         u1, u2 = c.step(y), ref.step(y)
         assert np.allclose(u1, u2, rtol=1e-12, atol=1e-12)
         assert c.status == ref.status
+
+
+def test_sequential_pi_goes_unstable_under_the_variation_where_smc_does_not(wood_berry):
+    res, met, settings = wood_berry["variation_decoupled"]
+    seq, seq_met = settings["baselines"]["pi_sequential"]
+    early = np.ptp(seq.y[(seq.t > 40) & (seq.t < 60)], axis=0).max()
+    late = np.ptp(seq.y[seq.t > 80], axis=0).max()
+    assert late > 1.5 * early                     # a growing oscillation
+    assert seq_met["iae"] > 5 * met["iae"]
+    assert np.ptp(res.y[res.t > 80], axis=0).max() < 0.05
+    _, nominal_seq = wood_berry["decoupled"][2]["baselines"]["pi_sequential"]
+    assert nominal_seq["iae"] < 20               # it is stable on the nominal plant

@@ -470,7 +470,7 @@ def _load(doc: Document, digest: str) -> ProcessModel:
         measured=measured, region=freeze(region), controller=freeze(controller),
         scenarios=freeze(scenarios), identify=data.get("identify"),
         design_model=design,
-        lines=freeze(lines), digest=digest)
+        lines=freeze(lines), digest=digest, baselines=freeze(data.get("baselines") or {}))
 
 
 def load_model_text(data: bytes | str, file: str = "<string>") -> ProcessModel:

@@ -170,6 +170,9 @@ MODEL_SCHEMA = {
         "identify": {"enum": ["fopdt", "sopdt", "sopdt_zero"]},
         "design_model": _obj({"transfer_function": TRANSFER_FUNCTION}, ("transfer_function",)),
         "controller": CONTROLLER,
+        "baselines": _obj({"pi_sequential": _obj({
+            "kc": {"type": "array", "items": _num, "minItems": 1},
+            "ki": {"type": "array", "items": _num, "minItems": 1}}, ("kc", "ki"))}),
         "scenarios": _map(SCENARIO),
     },
     "additionalProperties": False,

@@ -3,7 +3,8 @@
 Each is a Python controller with the generated controllers' interface
 (``step(y) -> u`` in absolute units, ``status``, ``state``, ``set_setpoint``). Names for a
 scenario's ``compare:`` list: ``camacho_2000``, ``camacho_2003`` (FOPDT SMC, with its
-internal model), ``pi_blt`` (PI tuned by smcgen with Luyben's BLT method).
+internal model), ``pi_blt`` (PI tuned by smcgen with Luyben's BLT method) and, for
+transfer matrices, ``pi_sequential`` (PI with the settings of the model's ``baselines:``).
 """
 from __future__ import annotations
 
@@ -50,9 +51,17 @@ def make_baseline(name: str, model, ts: float, limits, y_op: float, u_op: float)
 
 def make_matrix_baseline(name: str, model, ts: float, limits):
     """A multi-loop baseline for an n×n transfer matrix (diagonal pairing)."""
+    if name == "pi_sequential":
+        cfg = (model.baselines or {}).get("pi_sequential")
+        if cfg is None:
+            raise SynthesisError("pi_sequential needs its settings: baselines: {pi_sequential: "
+                                 "{kc: [...], ki: [...]}} (ki = Kc/τ_I)")
+        kc = [float(v) for v in cfg["kc"]]
+        ki = [float(v) for v in cfg["ki"]]
+        return PIController(kc, [k / i for k, i in zip(kc, ki)], ts, limits)
     if name != "pi_blt":
         raise SynthesisError(f"baseline '{name}' is not available for transfer matrices "
-                             "(available: pi_blt)")
+                             "(available: pi_blt, pi_sequential)")
     rows = [[(e.params["K"], e.params["tau"], e.theta) for e in row] for row in model.transfer]
     tun = blt_tuning(rows)
     return PIController(tun.Kc, tun.tau_i, ts, limits)
