@@ -43,3 +43,28 @@ controller:
   beta: 0.4
   delta: 0.3
   predictor: {}          # the equivalent delay 1.2292, rounded to whole samples
+scenarios:                   # regulation from x(0) = (-2.0, -0.3) in deviations (thesis)
+  nominal:
+    title: nominal plant
+    figure: "2.8"
+    horizon: 20
+    initial: {CA: CA_op - 2.0, CB: CB_op - 0.3}
+    compare: [camacho_2003]
+  plus50:
+    title: CAf, k1, k2, k3 and delay +50 %
+    figure: "2.9"
+    horizon: 20
+    initial: {CA: CA_op - 2.0, CB: CB_op - 0.3}
+    plant: {CAf: {scale: 1.5}, k1: {scale: 1.5}, k2: {scale: 1.5}, k3: {scale: 1.5},
+            delay: 1.5}
+    hold_operating_point: true
+    compare: [camacho_2003]
+  minus50:
+    title: CAf, k1, k2, k3 and delay -50 %
+    figure: "2.10"
+    horizon: 20
+    initial: {CA: CA_op - 2.0, CB: CB_op - 0.3}
+    plant: {CAf: {scale: 0.5}, k1: {scale: 0.5}, k2: {scale: 0.5}, k3: {scale: 0.5},
+            delay: 0.5}
+    hold_operating_point: true
+    compare: [camacho_2003]

@@ -133,3 +133,19 @@ def test_sequential_pi_goes_unstable_under_the_variation_where_smc_does_not(wood
     assert np.ptp(res.y[res.t > 80], axis=0).max() < 0.05
     _, nominal_seq = wood_berry["decoupled"][2]["baselines"]["pi_sequential"]
     assert nominal_seq["iae"] < 20               # it is stable on the nominal plant
+
+
+@pytest.mark.parametrize("scenario", ["nominal", "plus50", "minus50"])
+def test_example_2_4_nonlinear_reactor(scenario, tmp_path):
+    """sopdt_smc on the equivalent SOPDT of the identified NMP model regulates the nonlinear
+    isothermal Van de Vusse reactor, nominal and with ±50 % parameters and delay; the
+    Camacho et al. (2003) controller chatters (nominal, +50 %) or fails (−50 %)."""
+    model = load_model(MODELS / "ex2_4_vdv_isothermal.yaml")
+    res, met, settings = run_scenario(model, scenario, tmp_path)
+    _, cam = settings["baselines"]["camacho_2003"]
+    assert abs(met["final_error"]) < 1e-3 and met["saturated_time"] == 0.0
+    assert met["iae"] < cam["iae"]
+    if scenario == "minus50":
+        assert abs(cam["final_error"]) > 0.05                     # fails to regulate
+    else:
+        assert cam["tv_u"] > 100 * met["tv_u"]                    # chatters
