@@ -1,13 +1,16 @@
-"""Closed-loop plots for people: output, input, sliding variable, adaptive gain (PNG).
+"""Closed-loop plots for people: output, input, sliding variable (and adaptive gain) (PNG).
 
 Axes carry units (the model's time unit and variables), the title names the
-thesis figure, and compared controllers share the axes.
+thesis figure, and compared controllers share the axes. Multi-loop results get
+one line per loop (y1, y2, ...); the adaptive-gain panel appears only for schemes
+that adapt a gain.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -15,30 +18,45 @@ import matplotlib.pyplot as plt  # noqa: E402
 __all__ = ["plot_scenario"]
 
 
+def _lines(ax, t, values, label, **kw):
+    v = np.asarray(values)
+    if v.ndim == 1:
+        return ax.plot(t, v, label=label, **kw)
+    return [ax.plot(t, v[:, i], label=f"{label}: {i + 1}", **kw) for i in range(v.shape[1])]
+
+
 def plot_scenario(path: Path, runs: dict, *, title: str, time_unit: str, output: str,
                   input_name: str, input_op: float) -> Path:
-    """One PNG with four panels; ``runs`` maps a label to a SimResult."""
-    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    """One PNG; ``runs`` maps a label to a SimResult."""
+    adaptive = any(np.any(np.asarray(r.k_hat) != 0) for r in runs.values())
+    n_ax = 4 if adaptive else 3
+    fig, axes = plt.subplots(n_ax, 1, figsize=(8, 2.3 * n_ax + 0.6), sharex=True)
     for label, res in runs.items():
-        axes[0].plot(res.t, res.y, label=f"y, {label}" if res.extra else label)
+        _lines(axes[0], res.t, res.y, label if not res.extra else f"y, {label}")
         for name, values in res.extra.items():
             axes[0].plot(res.t, values, linestyle="--", label=f"{name}, {label}")
-        axes[1].step(res.t, res.u + input_op, where="post", label=label)
-        axes[2].plot(res.t, res.delta, label=label)
-        axes[3].plot(res.t, res.k_hat, label=label)
+        _lines(axes[1], res.t, np.asarray(res.u) + input_op, label, drawstyle="steps-post")
+        _lines(axes[2], res.t, res.delta, label)
+        if adaptive:
+            axes[3].plot(res.t, res.k_hat, label=label)
     first = next(iter(runs.values()))
-    axes[0].plot(first.t, first.r, "k--", linewidth=0.8, label="setpoint")
-    axes[0].set_ylabel(f"{output} − {output}_op")
+    r = np.asarray(first.r)
+    for i in range(1 if r.ndim == 1 else r.shape[1]):
+        axes[0].plot(first.t, r if r.ndim == 1 else r[:, i], "k--", linewidth=0.8,
+                     label="setpoint" if i == 0 else None)
+    axes[0].set_ylabel(f"{output} − {output}_op" if output != "y" else "y (deviation)")
     axes[1].set_ylabel(f"{input_name}")
     lo, hi = first.u_limits
     for lim in (lo, hi):
-        axes[1].axhline(lim + input_op, color="grey", linewidth=0.6, linestyle=":")
+        if np.isfinite(lim) and abs(lim) < 1e9:      # "no limit" is not drawn
+            axes[1].axhline(lim + input_op, color="grey", linewidth=0.6, linestyle=":")
     axes[2].set_ylabel("sliding variable δ̂")
-    axes[3].set_ylabel("adaptive gain k̂")
-    axes[3].set_xlabel(f"time [{time_unit}]")
+    if adaptive:
+        axes[3].set_ylabel("adaptive gain k̂")
+    axes[-1].set_xlabel(f"time [{time_unit}]")
     for ax in axes:
         ax.grid(True, linewidth=0.3)
-    axes[0].legend(loc="best", fontsize=8)
+    axes[0].legend(loc="best", fontsize=7)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
