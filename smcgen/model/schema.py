@@ -275,7 +275,7 @@ def validate_structure(doc: Document) -> None:
     ...     validate_structure(doc)
     ... except ModelError as e:
     ...     print(e)
-    m.yaml:4:1: typo: unknown key 'typo'; allowed keys: controller, delay, ...
+    m.yaml:4:1: typo: unknown key 'typo'; allowed keys: baselines, controller, ...
     """
     validator = jsonschema.Draft202012Validator(MODEL_SCHEMA)
     errors = list(validator.iter_errors(doc.data))
