@@ -49,7 +49,7 @@ scenarios:                   # regulation from x(0) = (-2.0, -0.3) in deviations
     figure: "2.8"
     horizon: 20
     initial: {CA: CA_op - 2.0, CB: CB_op - 0.3}
-    compare: [camacho_2003]
+    compare: [camacho_2003, roh_oh_1999]
   plus50:
     title: CAf, k1, k2, k3 and delay +50 %
     figure: "2.9"
@@ -58,7 +58,7 @@ scenarios:                   # regulation from x(0) = (-2.0, -0.3) in deviations
     plant: {CAf: {scale: 1.5}, k1: {scale: 1.5}, k2: {scale: 1.5}, k3: {scale: 1.5},
             delay: 1.5}
     hold_operating_point: true
-    compare: [camacho_2003]
+    compare: [camacho_2003, roh_oh_1999]
   minus50:
     title: CAf, k1, k2, k3 and delay -50 %
     figure: "2.10"
@@ -67,4 +67,4 @@ scenarios:                   # regulation from x(0) = (-2.0, -0.3) in deviations
     plant: {CAf: {scale: 0.5}, k1: {scale: 0.5}, k2: {scale: 0.5}, k3: {scale: 0.5},
             delay: 0.5}
     hold_operating_point: true
-    compare: [camacho_2003]
+    compare: [camacho_2003, roh_oh_1999]

@@ -149,3 +149,12 @@ def test_example_2_4_nonlinear_reactor(scenario, tmp_path):
         assert abs(cam["final_error"]) > 0.05                     # fails to regulate
     else:
         assert cam["tv_u"] > 100 * met["tv_u"]                    # chatters
+
+
+@pytest.mark.parametrize("case", [("ex2_2_sopdt", "nominal"), ("ex2_2_sopdt", "mismatch"),
+                                  ("ex2_3_high_order", "nominal"),
+                                  ("ex2_3_high_order", "mismatch")])
+def test_proposed_smc_is_smoother_than_roh_oh(runs, case):
+    _, met, settings = runs[case]
+    _, roh = settings["baselines"]["roh_oh_1999"]
+    assert met["tv_u"] < 0.01 * roh["tv_u"]          # the discontinuous law chatters

@@ -3,7 +3,8 @@
 Each is a Python controller with the generated controllers' interface
 (``step(y) -> u`` in absolute units, ``status``, ``state``, ``set_setpoint``). Names for a
 scenario's ``compare:`` list: ``camacho_2000``, ``camacho_2003`` (FOPDT SMC, with its
-internal model), ``pi_blt`` (PI tuned by smcgen with Luyben's BLT method) and, for
+internal model), ``roh_oh_1999`` (delay-compensated SMC with a discontinuous law, on
+the SOPDT design model), ``pi_blt`` (PI tuned by smcgen with Luyben's BLT method) and, for
 transfer matrices, ``pi_sequential`` (PI with the settings of the model's ``baselines:``).
 """
 from __future__ import annotations
@@ -11,10 +12,11 @@ from __future__ import annotations
 from smcgen.errors import SynthesisError
 from smcgen.synthesis.baselines.camacho import CamachoSMC, two_point_fopdt
 from smcgen.synthesis.baselines.pi import PIController, blt_tuning
+from smcgen.synthesis.baselines.roh_oh import RohOhSMC
 
 __all__ = ["BASELINES", "make_baseline", "make_matrix_baseline", "fopdt_for_baselines"]
 
-BASELINES = ("camacho_2000", "camacho_2003", "pi_blt")
+BASELINES = ("camacho_2000", "camacho_2003", "pi_blt", "roh_oh_1999")
 
 
 def fopdt_for_baselines(model) -> tuple[float, float, float]:
@@ -42,6 +44,25 @@ def make_baseline(name: str, model, ts: float, limits, y_op: float, u_op: float)
         K, tau, theta = fopdt_for_baselines(model)
         return CamachoSMC(K, tau, theta, ts, limits, y_op, u_op,
                           internal_model=name == "camacho_2003")
+    if name == "roh_oh_1999":
+        from smcgen.pipeline import analyze
+        from smcgen.synthesis.linear import design_parameters
+        an = analyze(model)
+        p = design_parameters(an, "roh_oh_1999")
+        if "zeta" not in p:
+            raise SynthesisError("roh_oh_1999 needs a SOPDT design model")
+        ctrl = dict(model.controller or {})
+        sliding = dict(ctrl.get("sliding") or {})
+        if "Q" in sliding:
+            from smcgen.analysis.tf import optimal_sliding_coefficients
+            c = optimal_sliding_coefficients(sliding["Q"])
+        else:
+            c = tuple(float(v) for v in sliding.get("c", (1.0, 1.0)))
+        delta = ctrl.get("delta", 0.25)
+        deltas = [float(delta)] * 3 if not isinstance(delta, (list, tuple)) else \
+            [float(v) for v in delta]
+        return RohOhSMC(p["K"], p["tau"], p["zeta"], round(p["theta"] / ts) * ts, c,
+                        float(ctrl.get("alpha", 0.1)), deltas, ts, limits, y_op, u_op)
     if name == "pi_blt":
         K, tau, theta = fopdt_for_baselines(model)
         tun = blt_tuning([[(K, tau, theta)]])
