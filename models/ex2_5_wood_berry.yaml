@@ -20,19 +20,26 @@ controller:
   predictor: {}          # each loop's delay theta_ii
 baselines:                   # Sequential PI settings of the thesis (ki = Kc/tau_I)
   pi_sequential: {kc: [0.61, 0.09], ki: [0.065, 0.016]}
+  camacho_rojas_2000: {lambda1: [1.0599, 0.4028], lambda0: [0.1, 0.02]}
 scenarios:                   # a unit setpoint step in the top composition y1
   decoupled:
     title: decentralized SMC, inverted decouplers
     figure: "2.12"
     horizon: 100
     setpoint: {value: [1.0, 0.0], at: 0}
-    compare: [pi_blt, pi_sequential]
+    compare: [pi_blt, pi_sequential, camacho_rojas_2000]
   undecoupled:
     title: decentralized SMC without decouplers
     figure: "2.12"
     horizon: 100
     setpoint: {value: [1.0, 0.0], at: 0}
     controller: {decoupler: none}
+  forward_decoupler:
+    title: decentralized SMC, forward decouplers u = D v
+    figure: "2.12 (decoupler forms)"
+    horizon: 100
+    setpoint: {value: [1.0, 0.0], at: 0}
+    controller: {decoupler: forward}
   variation_decoupled:
     title: plant K +25 %, tau -25 %, theta +50 %
     figure: "2.13"

@@ -170,9 +170,12 @@ MODEL_SCHEMA = {
         "identify": {"enum": ["fopdt", "sopdt", "sopdt_zero"]},
         "design_model": _obj({"transfer_function": TRANSFER_FUNCTION}, ("transfer_function",)),
         "controller": CONTROLLER,
-        "baselines": _obj({"pi_sequential": _obj({
-            "kc": {"type": "array", "items": _num, "minItems": 1},
-            "ki": {"type": "array", "items": _num, "minItems": 1}}, ("kc", "ki"))}),
+        "baselines": _obj({
+            "pi_sequential": _obj({"kc": {"type": "array", "items": _num, "minItems": 1},
+                                   "ki": {"type": "array", "items": _num, "minItems": 1}},
+                                  ("kc", "ki")),
+            "camacho_rojas_2000": _obj({"lambda1": {"type": "array", "items": _pos},
+                                        "lambda0": {"type": "array", "items": _nonneg}})}),
         "scenarios": _map(SCENARIO),
     },
     "additionalProperties": False,

@@ -72,6 +72,12 @@ def make_baseline(name: str, model, ts: float, limits, y_op: float, u_op: float)
 
 def make_matrix_baseline(name: str, model, ts: float, limits):
     """A multi-loop baseline for an n×n transfer matrix (diagonal pairing)."""
+    if name == "camacho_rojas_2000":
+        from smcgen.synthesis.baselines.camacho import DecentralizedCamacho
+        cfg = (model.baselines or {}).get("camacho_rojas_2000") or {}
+        loops = [(row[i].params["K"], row[i].params["tau"], row[i].theta)
+                 for i, row in enumerate(model.transfer)]
+        return DecentralizedCamacho(loops, ts, limits, cfg.get("lambda1"), cfg.get("lambda0"))
     if name == "pi_sequential":
         cfg = (model.baselines or {}).get("pi_sequential")
         if cfg is None:
@@ -82,7 +88,7 @@ def make_matrix_baseline(name: str, model, ts: float, limits):
         return PIController(kc, [k / i for k, i in zip(kc, ki)], ts, limits)
     if name != "pi_blt":
         raise SynthesisError(f"baseline '{name}' is not available for transfer matrices "
-                             "(available: pi_blt, pi_sequential)")
+                             "(available: pi_blt, pi_sequential, camacho_rojas_2000)")
     rows = [[(e.params["K"], e.params["tau"], e.theta) for e in row] for row in model.transfer]
     tun = blt_tuning(rows)
     return PIController(tun.Kc, tun.tau_i, ts, limits)

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-__all__ = ["CamachoSMC", "two_point_fopdt"]
+__all__ = ["CamachoSMC", "DecentralizedCamacho", "two_point_fopdt"]
 
 
 #: The two points, 1 − e^{−1/3} ≈ 28.3 % and 1 − e^{−1} ≈ 63.2 %: exact for a FOPDT.
@@ -47,12 +47,13 @@ def two_point_fopdt(t, y) -> tuple[float, float, float]:
 class CamachoSMC:
     """The controller; ``step(y) -> u`` in absolute units like the generated ones."""
 
-    def __init__(self, K, tau, theta, ts, limits, y_op=0.0, u_op=0.0, internal_model=False):
+    def __init__(self, K, tau, theta, ts, limits, y_op=0.0, u_op=0.0, internal_model=False,
+                 lam1=None, lam0=None):
         self.K, self.tau, self.theta = float(K), float(tau), float(theta)
         self.ts, (self.lo, self.hi) = ts, limits
         self.y_op, self.u_op = y_op, u_op
-        self.lam1 = (theta + tau) / (theta * tau)
-        self.lam0 = self.lam1 ** 2 / 4
+        self.lam1 = (theta + tau) / (theta * tau) if lam1 is None else float(lam1)
+        self.lam0 = self.lam1 ** 2 / 4 if lam0 is None else float(lam0)
         self.KD = 0.51 / abs(K) * (tau / theta) ** 0.76
         self.dlt = 0.68 + 0.12 * abs(K * self.KD) * self.lam1
         self.internal = internal_model
@@ -93,3 +94,30 @@ class CamachoSMC:
         self.state = {"delta": S, "k_hat": 0.0}
         self.u_last = u
         return u + self.u_op
+
+
+class DecentralizedCamacho:
+    """Camacho & Rojas (2000): one Camacho SMC per diagonal loop of a transfer matrix,
+    with given λ1, λ0 per loop (Wood-Berry: 1.0599/0.4028 and 0.1/0.02, SPEC §3.6)."""
+
+    def __init__(self, loops, ts, limits, lam1=None, lam0=None):
+        self.loops = [CamachoSMC(K, tau, theta, ts, limits,
+                                 lam1=None if lam1 is None else lam1[i],
+                                 lam0=None if lam0 is None else lam0[i])
+                      for i, (K, tau, theta) in enumerate(loops)]
+        self.status = 0
+        self.state = {"delta": np.zeros(len(loops)), "k_hat": 0.0}
+
+    def reset(self):
+        for c in self.loops:
+            c.reset()
+
+    def set_setpoint(self, r):
+        for c, v in zip(self.loops, np.atleast_1d(r)):
+            c.set_setpoint(v)
+
+    def step(self, y):
+        u = np.array([c.step([v]) for c, v in zip(self.loops, np.atleast_1d(y))])
+        self.status = max(c.status for c in self.loops)
+        self.state = {"delta": np.array([c.state["delta"] for c in self.loops]), "k_hat": 0.0}
+        return u
