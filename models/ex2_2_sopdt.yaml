@@ -16,20 +16,20 @@ controller:
 scenarios:                   # setpoint step r = 0.5 (SPEC §3.6)
   nominal:
     title: nominal plant, optimal surface
-    figure: "2.5"
+    figure: "2.4"
     horizon: 100
     setpoint: {value: 0.5, at: 0}
     compare: [camacho_2000, roh_oh_1999]
   arbitrary_c:
     title: nominal plant, arbitrary c = (0.5, 1.5)
-    figure: "2.5"
+    figure: "2.4"
     horizon: 100
     setpoint: {value: 0.5, at: 0}
     compare: [camacho_2000, roh_oh_1999]
     controller: {sliding: {c: [0.5, 1.5]}}
   mismatch:
     title: plant e^(-6s)/(11s^2+2s+1)
-    figure: "2.6"
+    figure: "2.5"
     horizon: 100
     setpoint: {value: 0.5, at: 0}
     compare: [camacho_2000, roh_oh_1999]

@@ -22,13 +22,13 @@ controller:
 scenarios:                   # setpoint step r = 0.5 (SPEC §3.6)
   nominal:
     title: true plant e^(-2s)/(s+1)^5
-    figure: "2.7"
+    figure: "2.6"
     horizon: 60
     setpoint: {value: 0.5, at: 0}
     compare: [camacho_2000, roh_oh_1999]
   mismatch:
     title: plant e^(-2.5s)/(s^5+3s^4+12s^3+9s^2+6s+1)
-    figure: "2.7 (mismatch)"
+    figure: "2.7"
     horizon: 60
     setpoint: {value: 0.5, at: 0}
     plant: {transfer_function: {num: [1.0], den: [1.0, 3.0, 12.0, 9.0, 6.0, 1.0], theta: 2.5}}

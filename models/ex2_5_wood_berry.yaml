@@ -21,6 +21,8 @@ controller:
 baselines:                   # Sequential PI settings of the thesis (ki = Kc/tau_I)
   pi_sequential: {kc: [0.61, 0.09], ki: [0.065, 0.016]}
   camacho_rojas_2000: {lambda1: [1.0599, 0.4028], lambda0: [0.1, 0.02]}
+# Fig. 2.12 shows the decoupler forms; the comparison with the existing decentralized
+# controllers (Fig. 2.13) is drawn in the same plot, from the decoupled scenario's baselines.
 scenarios:                   # a unit setpoint step in the top composition y1
   decoupled:
     title: decentralized SMC, inverted decouplers
@@ -36,20 +38,20 @@ scenarios:                   # a unit setpoint step in the top composition y1
     controller: {decoupler: none}
   forward_decoupler:
     title: decentralized SMC, forward decouplers u = D v
-    figure: "2.12 (decoupler forms)"
+    figure: "2.12"
     horizon: 100
     setpoint: {value: [1.0, 0.0], at: 0}
     controller: {decoupler: forward}
   variation_decoupled:
     title: plant K +25 %, tau -25 %, theta +50 %
-    figure: "2.13"
+    figure: "2.14"
     horizon: 100
     setpoint: {value: [1.0, 0.0], at: 0}
     plant: {transfer_matrix_scale: {K: 1.25, tau: 0.75, theta: 1.5}}
     compare: [pi_blt, pi_sequential]
   feed_disturbance:
     title: unit feed disturbance at t = 50
-    figure: "2.14"
+    figure: "2.15"
     horizon: 150
     disturbances:
       - transfer_functions: [{K: 3.8, tau: 14.9, theta: 8.1}, {K: 4.9, tau: 13.2, theta: 3.4}]
