@@ -1,5 +1,5 @@
-# Convenience targets; each is one command of the README.
-.PHONY: install test test-all
+# Convenience targets; each runs commands of the README.
+.PHONY: install test test-all reproduce regenerate bench
 
 install:
 	python3 -m venv .venv && .venv/bin/pip install -q -e ".[test]"
@@ -7,6 +7,20 @@ install:
 test: install
 	.venv/bin/python -m pytest
 
-# also the slow Monte-Carlo / full-reproduction tests (marked `slow`)
+# also the tests marked `slow`
 test-all: install
 	.venv/bin/python -m pytest -m "slow or not slow"
+
+# every thesis scenario of every shipped model: reports/NAME/{metrics.md,metrics.json,fig*.png}
+reproduce: install
+	for m in models/*.yaml; do \
+	  n=$$(basename $$m .yaml); \
+	  if grep -q '^scenarios:' $$m; then .venv/bin/smcgen simulate $$m --out reports/$$n || exit 1; fi; \
+	done
+
+# rewrite generated/ after changing smcgen's model, analysis, synthesis or codegen code
+regenerate: install
+	.venv/bin/smcgen regenerate
+
+bench: install
+	.venv/bin/python benchmarks/bench_ch3.py
