@@ -96,9 +96,11 @@ def write_report(out_dir, *, title: str, time_unit: str, output: str, input_name
         runs = {}
         for n in names:
             runs[scenarios[n].get("title", n)] = results[n][0]
+        # a baseline is drawn once per figure (its first scenario): the scenarios of one
+        # thesis figure share the plant, and the baselines do not depend on our settings
+        for n in names:
             for bname, (bres, _) in (results[n][2].get("baselines") or {}).items():
-                runs[f"{bname} ({scenarios[n].get('title', n)})" if len(names) > 1
-                     else bname] = bres
+                runs.setdefault(bname, bres)
         path = plot_scenario(out / f"{stem}.png", runs, title=full,
                              time_unit=time_unit, output=output, input_name=input_name,
                              input_op=input_op)
