@@ -65,6 +65,25 @@ def _atomic_write(path: Path, data: bytes) -> None:
         raise
 
 
+def _compile_shared(cc: str, sources: list, lib: Path) -> None:
+    """Compile ``sources`` into the shared library ``lib`` (atomically, via a temporary)."""
+    out = lib.parent
+    fd, tmp = tempfile.mkstemp(dir=out, prefix=f".{lib.stem}.", suffix=".so")
+    os.close(fd)
+    cmd = [cc, *CFLAGS, *_SHARED, "-o", tmp, *(str(p) for p in sources), "-lm"]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False, cwd=out)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise BuildError(f"could not run the C compiler {cc}: {exc}") from None
+    if proc.returncode != 0:
+        Path(tmp).unlink(missing_ok=True)
+        raise BuildError(f"error while executing command: {' '.join(cmd)}\n"
+                         f"command output:\n{proc.stdout}{proc.stderr}")
+    os.chmod(tmp, 0o755)
+    os.replace(tmp, lib)
+
+
 def write_sources(gen: GeneratedCode, out_dir) -> Path:
     """Write the generated files (sources, header, manifest) into ``out_dir``."""
     out = Path(out_dir).resolve()
@@ -102,20 +121,7 @@ def build(gen: GeneratedCode, out_dir, compiler: str | None = None) -> BuiltLibr
     out = write_sources(gen, out_dir)
     cc = compiler or find_compiler()
     lib = _inside(out, f"lib{gen.name}.so")
-    fd, tmp = tempfile.mkstemp(dir=out, prefix=f".lib{gen.name}.", suffix=".so")
-    os.close(fd)
-    cmd = [cc, *CFLAGS, *_SHARED, "-o", tmp, str(out / f"{gen.name}.c"), "-lm"]
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, check=False, cwd=out)
-    except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
-        raise BuildError(f"could not run the C compiler {cc}: {exc}") from None
-    if proc.returncode != 0:
-        Path(tmp).unlink(missing_ok=True)
-        raise BuildError(f"error while executing command: {' '.join(cmd)}\n"
-                         f"command output:\n{proc.stdout}{proc.stderr}")
-    os.chmod(tmp, 0o755)
-    os.replace(tmp, lib)
+    _compile_shared(cc, [out / f"{gen.name}.c"], lib)
     manifest = dict(gen.manifest)
     manifest["built_hash"] = gen.content_hash
     manifest["build"] = {"compiler": os.path.basename(cc), "flags": list(CFLAGS + _SHARED)}
@@ -138,17 +144,7 @@ def build_runner(built: BuiltLibrary, files: dict, model_hash: str,
         return lib
     for fname in sorted(files):
         _atomic_write(_inside(out, fname), files[fname])
-    cc = compiler or find_compiler()
-    fd, tmp = tempfile.mkstemp(dir=out, prefix=f".lib{name}_sim.", suffix=".so")
-    os.close(fd)
-    cmd = [cc, *CFLAGS, *_SHARED, "-o", tmp, str(out / f"{name}.c"), str(out / f"{name}_sim.c"),
-           "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True, check=False, cwd=out)
-    if proc.returncode != 0:
-        Path(tmp).unlink(missing_ok=True)
-        raise BuildError(f"error while executing command: {' '.join(cmd)}\n"
-                         f"command output:\n{proc.stdout}{proc.stderr}")
-    os.chmod(tmp, 0o755)
-    os.replace(tmp, lib)
+    _compile_shared(compiler or find_compiler(), [out / f"{name}.c", out / f"{name}_sim.c"],
+                    lib)
     _atomic_write(stamp, (model_hash + "\n").encode())
     return lib
