@@ -117,14 +117,44 @@ def _regenerate(args) -> int:
     return 0
 
 
+def _resolved_settings(an):
+    """The controller settings with defaults filled (model-format §3), or a note why not."""
+    from smcgen.ir import thaw
+    from smcgen.pipeline import synthesize
+    from smcgen.synthesis import SCHEMES
+    if an.model.controller is None or an.model.controller.get("scheme") not in SCHEMES:
+        return None, None
+    try:
+        law = synthesize(an)
+    except SmcgenError as exc:
+        return None, f"controller settings not resolved: {exc}"
+    settings = thaw(law.settings)
+    settings.pop("scheme", None)
+    for key in ("title", "time_unit"):
+        settings.pop(key, None)
+    return settings, None
+
+
 def _analyze(args) -> int:
     from smcgen.analysis.report import analysis_json, analysis_text
     from smcgen.pipeline import analyze, load_model
     an = analyze(load_model(args.model))
+    settings, note = _resolved_settings(an)
     if args.json:
-        sys.stdout.write(json.dumps(analysis_json(an), indent=2, allow_nan=False) + "\n")
+        obj = analysis_json(an)
+        if settings is not None:
+            obj["controller"]["settings"] = settings
+        if note:
+            obj["notes"].append(note)
+        sys.stdout.write(json.dumps(obj, indent=2, allow_nan=False, default=float) + "\n")
     else:
         sys.stdout.write(analysis_text(an))
+        if settings is not None:
+            sys.stdout.write("Controller settings used (defaults filled):\n")
+            for k, v in settings.items():
+                sys.stdout.write(f"  {k}: {v}\n")
+        if note:
+            sys.stdout.write(f"Note: {note}\n")
     return 0
 
 

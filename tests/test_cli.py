@@ -123,3 +123,15 @@ def test_simulate_unknown_scenario_exits_2(tmp_path, capsys):
     code, out, err = _run(capsys, "simulate", str(MODELS / "ch3_cstr.yaml"), "--scenario",
                           "nope", "--out", str(tmp_path))
     assert code == 2 and "no scenario 'nope'" in err and out == ""
+
+
+def test_analyze_prints_the_settings_used(tmp_path, capsys):
+    text = (MODELS / "ch3_cstr.yaml").read_text().replace("  beta: 0.05\n", "")
+    p = tmp_path / "nobeta.yaml"
+    p.write_text(text)
+    code, out, _ = _run(capsys, "analyze", str(p), "--json")
+    settings = json.loads(out)["controller"]["settings"]
+    assert code == 0 and settings["beta"] == 0.05          # the documented default
+    assert settings["predictor"] == {"delay": 0.5, "samples": 50}
+    code, out, _ = _run(capsys, "analyze", str(p))
+    assert "Controller settings used (defaults filled):" in out and "beta: 0.05" in out
