@@ -1,0 +1,238 @@
+"""Scenario runs: the closed-loop, open-loop and transfer-matrix simulations of a model.
+
+In: a :class:`~smcgen.ir.ProcessModel` and a scenario name. Out: ``(SimResult, metrics,
+settings)``. This module strings the stages together for one scenario — the compiled
+controller or the Python reference (pipeline), the true plant (synthesis.plant), the
+simulation engine (sim) and the baselines (synthesis.baselines) — and adds the
+horizon warnings of the SEOM.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+from smcgen.errors import SynthesisError
+from smcgen.pipeline import analyze, compile, load_model, synthesize
+
+__all__ = ["controller_dir", "compile_runner", "run_scenario", "simulate"]
+
+
+def controller_dir(out_dir, name: str, overrides) -> Path:
+    """Build folder of a controller variant: ``out_dir`` itself without overrides."""
+    base = Path(out_dir)
+    if not overrides:
+        return base
+    from smcgen.ir import thaw
+    key = hashlib.sha256(json.dumps(thaw(overrides), sort_keys=True).encode()).hexdigest()[:12]
+    return base / "variants" / f"{name}-{key}"
+
+
+def compile_runner(model, out_dir, overrides=None):
+    """The compiled scenario runner (plant + generated controller in one library)."""
+    from smcgen.runtime.build import build_runner
+    from smcgen.sim.compiled_runner import CompiledRunner
+    ctrl = compile(model, out_dir, overrides)
+    mh = ctrl.manifest["model_hash"]
+    lib = ctrl.directory / f"lib{model.name}_sim.so"
+    stamp = ctrl.directory / f"{model.name}_sim.hash"
+    if not (lib.is_file() and stamp.is_file() and stamp.read_text().strip() == mh):
+        from smcgen.codegen.plant import generate_runner
+        from smcgen.runtime.build import cached_build
+        from smcgen.synthesis.plant import plant_model
+        files = generate_runner(synthesize(model, overrides), plant_model(model))
+        lib = build_runner(cached_build(ctrl.directory, model.name, mh), files, mh)
+    return ctrl, CompiledRunner(lib, model.name, int(ctrl.manifest["sizes"]["NY"]))
+
+
+def merge_settings_lazy(base, overrides):
+    from smcgen.synthesis.settings import merge_settings
+    return merge_settings(base, overrides) if base is not None else None
+
+
+def run_scenario(model, name: str, out_dir, controller: str = "runner"):
+    """Simulate one scenario: returns (SimResult, metrics dict, controller settings).
+
+    ``controller`` selects the engine: ``runner`` (plant and generated controller in
+    one compiled call), ``compiled`` (Python plant loop calling the generated C step
+    through ctypes) or ``reference`` (Python loop with the Python reference step).
+    """
+    import numpy as np
+
+    from smcgen.errors import ModelError
+    from smcgen.sim.closed_loop import run_closed_loop
+    from smcgen.sim.metrics import metrics
+    from smcgen.synthesis.plant import plant_for_scenario
+    if name not in model.scenarios:
+        raise ModelError(f"no scenario '{name}'; the model has: "
+                         f"{', '.join(model.scenarios) or 'none'}", None, model.source)
+    sc = model.scenarios[name]
+    if sc.get("open_loop"):
+        return _open_loop(model, name, sc)
+    if model.transfer is not None and len(model.transfer) > 1:
+        return _matrix_scenario(model, name, sc, out_dir, controller)
+    overrides = sc.get("controller") or None
+    runner = None
+    scheme = (merge_settings_lazy(model.controller, overrides) or {}).get("scheme")
+    if controller == "runner" and (model.state_space is None
+                                   or scheme in ("sopdt_smc", "fopdt_smc")):
+        controller = "compiled"      # the compiled runner covers the nonlinear schemes
+    if controller == "reference":
+        from smcgen.synthesis.reference import make_reference
+        law = synthesize(model, overrides)
+        ctrl = make_reference(law)
+        settings = dict(law.settings)
+        measured = list(law.measured)
+    elif controller == "runner":
+        ctrl, runner = compile_runner(model, controller_dir(out_dir, model.name, overrides),
+                                      overrides)
+        settings = dict(ctrl.manifest["settings"])
+        measured = list(ctrl.manifest["measured"])
+    else:
+        ctrl = compile(model, controller_dir(out_dir, model.name, overrides), overrides)
+        settings = dict(ctrl.manifest["settings"])
+        measured = list(ctrl.manifest["measured"])
+    sp_cfg = sc.get("setpoint", 0.0)
+    value, at = ((sp_cfg, 0.0) if isinstance(sp_cfg, (int, float))
+                 else (sp_cfg["value"], sp_cfg.get("at", 0.0)))
+    if value != 0.0 and settings["scheme"] not in ("sopdt_smc", "fopdt_smc"):
+        raise SynthesisError(f"scenario {name}: setpoint changes are not supported by "
+                             f"{settings['scheme']} (a regulator); remove 'setpoint'")
+    plant = plant_for_scenario(model, sc, measured)
+    an = analyze(model)
+    poles = an.linearization.poles if an.linearization is not None else an.tf.poles
+    rate = float(max((abs(complex(p)) for p in poles), default=1.0))
+    ts, horizon = float(settings["sample_time"]), float(sc["horizon"])
+    if runner is not None:
+        from smcgen.synthesis.plant import plant_model, scenario_parameters
+        p, shift = scenario_parameters(model, plant_model(model), sc)
+        res = runner.run(x0=plant.x0, p=p, shift=shift, ts=ts, horizon=horizon,
+                         delay=plant.delay, disturbances=plant.disturbances,
+                         measurement=sc.get("measurement"), fastest_rate=rate,
+                         u_limits=tuple(settings["input_limits"]))
+    else:
+        res = run_closed_loop(plant, ctrl, ts, horizon, measurement=sc.get("measurement"),
+                              fastest_rate=rate, u_limits=tuple(settings["input_limits"]),
+                              setpoint=float(value), setpoint_at=float(at))
+    met = metrics(res)
+    met["final_abs_error"] = float(np.abs(res.y[-1] - res.r[-1]))
+    baselines = {}
+    for bname in sc.get("compare") or []:
+        from smcgen.synthesis.baselines import make_baseline
+        base = make_baseline(bname, model, ts, tuple(settings["input_limits"]),
+                             plant.output_op, plant.input_op)
+        bres = run_closed_loop(plant, base, ts, horizon, measurement=sc.get("measurement"),
+                               fastest_rate=rate, u_limits=tuple(settings["input_limits"]),
+                               setpoint=float(value), setpoint_at=float(at))
+        baselines[bname] = (bres, metrics(bres))
+    settings["baselines"] = baselines
+    seom_info = settings.get("seom") or {}
+    warnings = []
+    for key, what in (("margin_lost_time", "the SEOM's b_min margin is lost"),
+                      ("singular_time", "L_g h_s(0, t) vanishes (singular time)")):
+        t_crit = seom_info.get(key)
+        if t_crit is not None and seom_info.get("lambda_s", 0) > 0 and horizon >= t_crit:
+            warnings.append(f"scenario {name}: horizon {horizon:g} reaches t = {t_crit:.3g} "
+                            f"{model.time_unit}, where {what}")
+    settings["warnings"] = warnings
+    return res, met, settings
+
+
+def _matrix_scenario(model, name, sc, out_dir, controller):
+    """A scenario of an n×n transfer-matrix process (decentralized_smc and baselines)."""
+    from smcgen.ir import thaw
+    from smcgen.sim.tf_matrix import MatrixPlant, matrix_metrics, run_matrix_loop
+    overrides = sc.get("controller") or None
+    if controller == "reference":
+        from smcgen.synthesis.reference import make_reference
+        law = synthesize(model, overrides)
+        ctrl, settings = make_reference(law), dict(law.settings)
+    else:
+        ctrl = compile(model, controller_dir(out_dir, model.name, overrides), overrides)
+        settings = dict(ctrl.manifest["settings"])
+    plant_cfg = thaw(sc.get("plant") or {})
+    scale = plant_cfg.get("transfer_matrix_scale", {})
+    elements = tuple(tuple((e.params["K"] * scale.get("K", 1.0),
+                            e.params["tau"] * scale.get("tau", 1.0),
+                            e.theta * scale.get("theta", 1.0)) for e in row)
+                     for row in model.transfer)
+    dist, dval, dfrom = (), 0.0, 0.0
+    for d in sc.get("disturbances") or []:
+        if "transfer_functions" in d:
+            dist = tuple((t["K"], t["tau"], t["theta"]) for t in d["transfer_functions"])
+            dval, dfrom = float(d.get("value", 1.0)), float(d.get("from", 0.0))
+    plant = MatrixPlant(elements, dist, dval, dfrom)
+    sp_cfg = sc.get("setpoint", 0.0)
+    value, at = ((sp_cfg, 0.0) if isinstance(sp_cfg, (int, float))
+                 else (sp_cfg["value"], sp_cfg.get("at", 0.0)))
+    n = len(elements)
+    spv = list(value) if isinstance(value, (list, tuple)) else [float(value)] + [0.0] * (n - 1)
+    ts, horizon = float(settings["sample_time"]), float(sc["horizon"])
+    limits = tuple(settings["input_limits"])
+    res = run_matrix_loop(plant, ctrl, ts, horizon, setpoint=spv, setpoint_at=at,
+                          u_limits=limits, measurement=sc.get("measurement"))
+    met = matrix_metrics(res)
+    baselines = {}
+    for bname in sc.get("compare") or []:
+        from smcgen.synthesis.baselines import make_matrix_baseline
+        base = make_matrix_baseline(bname, model, ts, limits)
+        bres = run_matrix_loop(plant, base, ts, horizon, setpoint=spv, setpoint_at=at,
+                               u_limits=limits, measurement=sc.get("measurement"))
+        baselines[bname] = (bres, matrix_metrics(bres))
+    settings["baselines"] = baselines
+    settings["warnings"] = []
+    return res, met, settings
+
+
+class _HoldOperatingInput:
+    """The "controller" of an open-loop scenario: the input stays at its operating value."""
+
+    status = 0
+    state: dict = {}
+
+    def __init__(self, u_op: float):
+        self.u_op = u_op
+
+    def step(self, y) -> float:
+        return self.u_op
+
+
+def _open_loop(model, name: str, sc):
+    """Open-loop run (input at its operating value) with y_e and y_s for the report."""
+    import numpy as np
+    import sympy as sp
+
+    from smcgen.sim.closed_loop import run_closed_loop
+    from smcgen.sim.metrics import metrics
+    from smcgen.synthesis.plant import plant_for_scenario
+    ss = model.state_space
+    an = analyze(model)
+    ctrl = model.controller or {}
+    ts = float(ctrl.get("sample_time", float(sc["horizon"]) / 2000))
+    plant = plant_for_scenario(model, sc)
+    rate = float(max(abs(complex(p)) for p in an.linearization.poles))
+    limits = model.input_limits or (-np.inf, np.inf)
+    res = run_closed_loop(plant, _HoldOperatingInput(ss.operating_point[ss.input]), ts,
+                          float(sc["horizon"]), fastest_rate=rate, u_limits=tuple(limits))
+    extra = {}
+    if an.seom is not None and an.seom.epsilon is not None:
+        nominal = model.nominal_values()
+        aux = sp.Add(*[e * p for e, p in zip(an.seom.epsilon, an.seom.psi)])
+        f_aux = sp.lambdify([list(ss.x)], sp.sympify(aux).xreplace(nominal), "numpy")
+        d = np.array([float(f_aux(list(xk))) for xk in res.x])
+        extra["y_e"] = res.y + d
+        for lam in sc.get("seom_lambdas") or []:
+            extra[f"y_s (λ_s = {lam:g})"] = res.y + d * np.exp(-float(lam) * res.t)
+    from dataclasses import replace
+    res = replace(res, extra=extra)
+    met = metrics(res)
+    met["final_abs_error"] = float(abs(res.y[-1]))
+    return res, met, {"scheme": "open_loop", "sample_time": ts, "input_limits": list(limits)}
+
+
+def simulate(model, scenario=None, out_dir="build", controller="runner"):
+    """Run one scenario (or all) and return ``{name: (SimResult, metrics, settings)}``."""
+    if isinstance(model, (str, Path)):
+        model = load_model(model)
+    names = [scenario] if scenario else list(model.scenarios)
+    return {n: run_scenario(model, n, out_dir, controller) for n in names}
