@@ -57,7 +57,7 @@ def _tf_plant(model: ProcessModel, scenario) -> PlantFunctions:
     """State-space realization (controllable canonical form) of a SISO transfer function."""
     from scipy import signal
 
-    from smcgen.model.loader import transfer_function_from_spec
+    from smcgen.model.sections import transfer_function_from_spec
     plant = scenario.get("plant") or {}
     if len(model.transfer) != 1 or len(model.transfer[0]) != 1:
         raise ModelError("closed-loop simulation of transfer matrices is not available yet",
