@@ -180,6 +180,9 @@ def _simulate(args) -> int:
     from smcgen.pipeline import load_model, simulate
     from smcgen.sim.report import METRIC_KEYS, write_report
     model = load_model(args.model)
+    if not model.scenarios:
+        raise ModelError("the model has no scenarios to simulate; add a 'scenarios:' section "
+                         "(model-format.md §4)", None, model.source)
     out = Path(args.out) if args.out else Path("reports") / model.name
     results = simulate(model, args.scenario, out / "build", args.controller)
     ss = model.state_space

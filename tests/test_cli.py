@@ -135,3 +135,10 @@ def test_analyze_prints_the_settings_used(tmp_path, capsys):
     assert settings["predictor"] == {"delay": 0.5, "samples": 50}
     code, out, _ = _run(capsys, "analyze", str(p))
     assert "Controller settings used (defaults filled):" in out and "beta: 0.05" in out
+
+
+def test_simulate_without_scenarios_exits_2(tmp_path, capsys):
+    code, out, err = _run(capsys, "simulate", str(MODELS / "ch5_cstr.yaml"), "--out",
+                          str(tmp_path / "r"))
+    assert code == 2 and out == "" and "no scenarios" in err
+    assert not (tmp_path / "r").exists()                  # nothing written half-way
