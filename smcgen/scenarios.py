@@ -15,7 +15,28 @@ from pathlib import Path
 from smcgen.errors import SynthesisError
 from smcgen.pipeline import analyze, compile, load_model, synthesize
 
-__all__ = ["controller_dir", "compile_runner", "run_scenario", "simulate"]
+__all__ = ["controller_dir", "compile_runner", "run_scenario", "simulate", "fastest_rate"]
+
+
+def fastest_rate(model) -> float:
+    """Largest |pole| of the nominal linearization (sizes the plant's RK4 sub-steps).
+
+    The poles of the analysis stage, without running the rest of it (ε-redesign, normal
+    form) once per scenario.
+    """
+    import numpy as np
+    import sympy as sp
+
+    from smcgen.analysis.linear import jacobian_at, polynomial_roots
+    ss = model.state_space
+    if ss is None:
+        poles = polynomial_roots(model.transfer[0][0].den)
+    else:
+        nominal = model.nominal_values()
+        f = [sp.sympify(e).xreplace(nominal) for e in ss.f]
+        A = jacobian_at(f, ss.x, {xi: sp.S.Zero for xi in ss.x})
+        poles = np.linalg.eigvals(np.array(A.tolist(), dtype=float))
+    return float(max((abs(complex(p)) for p in poles), default=1.0))
 
 
 def controller_dir(out_dir, name: str, overrides) -> Path:
@@ -99,9 +120,7 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
         raise SynthesisError(f"scenario {name}: setpoint changes are not supported by "
                              f"{settings['scheme']} (a regulator); remove 'setpoint'")
     plant = plant_for_scenario(model, sc, measured)
-    an = analyze(model)
-    poles = an.linearization.poles if an.linearization is not None else an.tf.poles
-    rate = float(max((abs(complex(p)) for p in poles), default=1.0))
+    rate = fastest_rate(model)
     ts, horizon = float(settings["sample_time"]), float(sc["horizon"])
     if runner is not None:
         from smcgen.synthesis.plant import plant_model, scenario_parameters
@@ -210,7 +229,7 @@ def _open_loop(model, name: str, sc):
     ctrl = model.controller or {}
     ts = float(ctrl.get("sample_time", float(sc["horizon"]) / 2000))
     plant = plant_for_scenario(model, sc)
-    rate = float(max(abs(complex(p)) for p in an.linearization.poles))
+    rate = fastest_rate(model)
     limits = model.input_limits or (-np.inf, np.inf)
     res = run_closed_loop(plant, _HoldOperatingInput(ss.operating_point[ss.input]), ts,
                           float(sc["horizon"]), fastest_rate=rate, u_limits=tuple(limits))

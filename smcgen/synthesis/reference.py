@@ -35,6 +35,17 @@ def _rk4(rhs, x, u, h, steps):
     return x
 
 
+def _delayed_command(ref, cmd: float) -> float:
+    """The command DELAY_STEPS samples ago from the ring buffer, storing ``cmd`` (as the C)."""
+    i = ref.i
+    if not (i["USE_PRED"] and i["DELAY_STEPS"] > 0):
+        return cmd
+    ud = ref.ubuf[ref.head]
+    ref.ubuf[ref.head] = cmd
+    ref.head = (ref.head + 1) % i["NBUF"]
+    return ud
+
+
 class ReferenceController:
     """The ``adaptive_smc`` step in plain Python floats (see module docstring)."""
 
@@ -126,12 +137,7 @@ class ReferenceController:
         if valid:
             k = self.k_hat + c["TS"] * c["GAMMA"] * delta * delta
             self.k_hat = k if k < c["KMAX"] else c["KMAX"]
-        if i["USE_PRED"] and i["DELAY_STEPS"] > 0:
-            ud = self.ubuf[self.head]
-            self.ubuf[self.head] = cmd
-            self.head = (self.head + 1) % i["NBUF"]
-        else:
-            ud = cmd
+        ud = _delayed_command(self, cmd)
         if self._obs is not None:
             m = self.meas[0]
             ym = float(y[0]) - self.xop[m] if valid else self.xo[m]
@@ -219,12 +225,7 @@ class LinearReference:
             cmd, flags = c["UHI"], flags | STATUS_SATURATED
         elif cmd < c["ULO"]:
             cmd, flags = c["ULO"], flags | STATUS_SATURATED
-        if self.i["USE_PRED"] and self.i["DELAY_STEPS"] > 0:
-            ud = self.ubuf[self.head]
-            self.ubuf[self.head] = cmd
-            self.head = (self.head + 1) % self.i["NBUF"]
-        else:
-            ud = cmd
+        ud = _delayed_command(self, cmd)
         self.xs = self._advance(self.xs, cmd)
         self.xt = self._advance(self.xt, ud)
         self.u_last = cmd
