@@ -1,7 +1,8 @@
 """Command line: parse arguments, call the pipeline, print. Nothing else.
 
 Exit status: 0 success, 2 invalid model file (one line on stderr), 1 internal
-failure. ``--debug`` shows tracebacks.
+failure, 130 interrupted (Ctrl-C: ``smcgen: interrupted``, no report written half-way).
+``--debug`` shows tracebacks.
 """
 from __future__ import annotations
 
@@ -183,7 +184,10 @@ def _identify(args) -> int:
 
     from smcgen.errors import ModelError
     from smcgen.model.identify import identify, model_text, plot_fit, step_from_data, step_from_tf
+    from smcgen.sim.files import Staged
     path = Path(args.data)
+    if args.out and args.plot and Path(args.out).absolute() == Path(args.plot).absolute():
+        raise _UsageError(f"--out and --plot both name {args.out}; give two files")
     time_unit, limits = "time unit", None
     if path.suffix.lower() == ".csv":
         from smcgen.model import load_step_response
@@ -197,14 +201,17 @@ def _identify(args) -> int:
         t, y = step_from_tf(model.transfer[0][0], source=str(path))
         time_unit, limits = model.time_unit, model.input_limits
     res = identify(args.model, t, y, source=path.name)
+    # both files are rendered first and written together: neither appears without the other
+    st = Staged()
     if args.out:
         out = Path(args.out)
         name = re.sub(r"[^a-z0-9_]+", "_", out.stem.lower()).strip("_") or "identified"
         if not name[0].isalpha():
             name = "m_" + name
-        out.write_text(model_text(res, name, time_unit, limits), encoding="utf-8")
+        st.add(out, model_text(res, name, time_unit, limits))
     if args.plot:
-        plot_fit(res, args.plot, time_unit)
+        st.add(args.plot, plot_fit(res, None, time_unit))
+    st.commit(make_folders=False)
     if args.json:
         sys.stdout.write(json.dumps(res.json(), indent=2) + "\n")
         return 0
@@ -323,7 +330,22 @@ def _simulate(args) -> int:
 
 def main(argv=None) -> int:
     """Entry point of the ``smcgen`` console script."""
-    args = _parser().parse_args(argv)
+    debug = "--debug" in (sys.argv[1:] if argv is None else argv)
+    try:
+        args = _parser().parse_args(argv)
+        debug = args.debug
+        return _run(args)
+    except KeyboardInterrupt:
+        # Ctrl-C: every file smcgen writes is renamed into place whole (smcgen.sim.files),
+        # so stopping here leaves the previous report or none, and no temporary files
+        if debug:
+            traceback.print_exc()
+        print("smcgen: interrupted", file=sys.stderr)
+        return 130
+
+
+def _run(args) -> int:
+    """Run the command; map its failures to one line on stderr and an exit status."""
     try:
         return {"analyze": _analyze, "compile": _compile, "simulate": _simulate,
                 "regenerate": _regenerate, "identify": _identify,

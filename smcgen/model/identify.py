@@ -221,20 +221,24 @@ def model_text(res: Identified, name: str, time_unit: str, input_limits=None) ->
     return "\n".join(lines) + "\n"
 
 
-def plot_fit(res: Identified, path, time_unit: str) -> None:
-    """Data and fitted step response in one axes (PNG)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(7, 4))
+def plot_fit(res: Identified, path=None, time_unit: str = "time unit") -> bytes:
+    """Data and fitted step response in one axes, as PNG bytes; with ``path``, also
+    written there atomically (a link at ``path`` is replaced, not followed)."""
+    from matplotlib.figure import Figure
+
+    from smcgen.sim.files import atomic_write_bytes, figure_png, literal
+    fig = Figure(figsize=(7, 4))
+    ax = fig.subplots()
     ax.plot(res.t, res.y, ".", markersize=2, label="step response (per unit of input step)")
     ax.plot(res.t, res.y_fit, "-", label=f"{res.kind.upper()} fit")
-    ax.set_xlabel(f"time since the step [{time_unit}]")
+    ax.set_xlabel(literal(f"time since the step [{time_unit}]"))
     ax.set_ylabel("Δy / Δu")
-    ax.set_title(f"Identification (thesis §2.1.5): {res.kind.upper()} fit of {res.source}, "
-                 f"NRMSE {100 * res.nrmse:.2f} %", fontsize=9)
+    ax.set_title(literal(f"Identification (thesis §2.1.5): {res.kind.upper()} fit of "
+                         f"{res.source}, NRMSE {100 * res.nrmse:.2f} %"), fontsize=9)
     ax.grid(True, linewidth=0.3)
     ax.legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    png = figure_png(fig)
+    if path is not None:
+        atomic_write_bytes(path, png)
+    return png

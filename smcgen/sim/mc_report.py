@@ -1,8 +1,8 @@
 """Monte-Carlo report: summary JSON and Markdown, every sample as CSV, one figure (PNG).
 
 In: a :class:`~smcgen.montecarlo.MonteCarloResult`. Out: files in the report folder,
-each written to a temporary name and renamed, so an interrupted run leaves the old
-report (or none), never half of one.
+rendered in memory and written together at the end (:class:`~smcgen.sim.files.Staged`),
+so a failure or an interrupted run leaves the old report (or none), never half of one.
 
 The figure has three panels for people: the output envelope (5-95 % and min-max of all
 samples, the median, and the undrawn scenario in the same axes), the distribution of
@@ -13,18 +13,13 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
-import tempfile
 import textwrap
 from pathlib import Path
 
-import matplotlib
 import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from smcgen.sim.report import _write  # noqa: E402
+from smcgen.sim.files import Staged, figure_png, literal
 
 __all__ = ["write_montecarlo_report", "montecarlo_markdown", "percent"]
 
@@ -100,9 +95,11 @@ def _csv(res) -> str:
     return buf.getvalue()
 
 
-def _figure(res, path: Path) -> None:
+def _figure(res) -> bytes:
+    """The three panels as PNG bytes; user text (title, scenario, names, units) literal."""
     t, y = res.t, res.y.astype(float)
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.4))
+    fig = Figure(figsize=(15, 4.4))
+    axes = fig.subplots(1, 3)
     ax = axes[0]
     for j in range(y.shape[2]):
         yj = y[:, :, j]
@@ -118,7 +115,7 @@ def _figure(res, path: Path) -> None:
                 label=f"scenario plant{label}")
     if np.any(res.r):
         ax.plot(t, res.r[:, 0], color="grey", lw=0.8, ls=":", label="setpoint")
-    ax.set_xlabel(f"time [{res.time_unit}]")
+    ax.set_xlabel(literal(f"time [{res.time_unit}]"))
     ax.set_ylabel("output y (deviation from the operating point)")
     ax.set_title("output envelope")
     ax.legend(fontsize=7)
@@ -135,10 +132,10 @@ def _figure(res, path: Path) -> None:
         for c, (label, b) in enumerate(res.baselines.items(), start=1):
             v = b["metrics"]["iae"]
             ax.hist(v[np.isfinite(v)], bins=edges, histtype="step", color=f"C{c}", lw=1.5,
-                    label=label)
+                    label=literal(label))
         if res.baselines:
             ax.legend(fontsize=7)
-    ax.set_xlabel(f"IAE [output × {res.time_unit}]")
+    ax.set_xlabel(literal(f"IAE [output × {res.time_unit}]"))
     ax.set_ylabel("samples")
     ax.set_title("IAE distribution")
     ax.grid(alpha=0.3)
@@ -153,42 +150,27 @@ def _figure(res, path: Path) -> None:
     ax.scatter(res.draws[ok & ~res.settled, j], iae[ok & ~res.settled], s=8, c="C3",
                marker="x", label="not settled")
     ax.axvline(res.nominal_draw[j], color="k", ls="--", lw=0.8, label="scenario value")
-    ax.set_xlabel(f"{name} (drawn)")
-    ax.set_ylabel(f"IAE [output × {res.time_unit}]")
+    ax.set_xlabel(literal(f"{name} (drawn)"))
+    ax.set_ylabel(literal(f"IAE [output × {res.time_unit}]"))
     rho = corr.get(name)
-    ax.set_title(f"IAE vs {name}" + (f" (Spearman ρ = {rho:.2f})" if rho is not None else ""))
+    ax.set_title(literal(f"IAE vs {name}"
+                         + (f" (Spearman ρ = {rho:.2f})" if rho is not None else "")))
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     fig_label = f", thesis Fig. {res.figure} scenario" if res.figure else ""
-    fig.suptitle(textwrap.fill(f"{res.title}: Monte Carlo, {len(res.settled)} plants around "
-                               f"'{res.scenario}'{fig_label}", 110), fontsize=11)
+    fig.suptitle(literal(textwrap.fill(f"{res.title}: Monte Carlo, {len(res.settled)} plants "
+                                       f"around '{res.scenario}'{fig_label}", 110)),
+                 fontsize=11)
     fig.tight_layout()
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=110)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        plt.close(fig)
-        Path(tmp).unlink(missing_ok=True)
+    return figure_png(fig)
 
 
 def write_montecarlo_report(res, out_dir) -> list:
     """Write montecarlo.json/.md, samples.csv and montecarlo.png; returns the paths."""
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    files = []
-    p = out / "montecarlo.json"
-    _write(p, json.dumps(res.summary, indent=2, allow_nan=False) + "\n")
-    files.append(p)
-    p = out / "montecarlo.md"
-    _write(p, montecarlo_markdown(res))
-    files.append(p)
-    p = out / "samples.csv"
-    _write(p, _csv(res))
-    files.append(p)
-    p = out / "montecarlo.png"
-    _figure(res, p)
-    files.append(p)
-    return files
+    st = Staged()
+    st.add(out / "montecarlo.json", json.dumps(res.summary, indent=2, allow_nan=False) + "\n")
+    st.add(out / "montecarlo.md", montecarlo_markdown(res))
+    st.add(out / "samples.csv", _csv(res))
+    st.add(out / "montecarlo.png", _figure(res))
+    return st.commit()

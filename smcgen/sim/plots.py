@@ -7,45 +7,65 @@ that adapt a gain.
 """
 from __future__ import annotations
 
-from pathlib import Path
-
-import matplotlib
 import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from smcgen.sim.files import figure_png, literal
 
-__all__ = ["plot_scenario"]
+__all__ = ["scenario_png"]
+
+
+def _key(label: str) -> str:
+    """A legend entry: literal, and short enough for the legend to fit beside the axes
+    (the whole scenario name is in metrics.md)."""
+    label = str(label)
+    return literal(label if len(label) <= 60 else label[:59] + "…")
 
 
 def _lines(ax, t, values, label, **kw):
     v = np.asarray(values)
     if v.ndim == 1:
-        return ax.plot(t, v, label=label, **kw)
-    return [ax.plot(t, v[:, i], label=f"{label}: {i + 1}", **kw) for i in range(v.shape[1])]
+        return ax.plot(t, v, label=_key(label), **kw)
+    return [ax.plot(t, v[:, i], label=_key(f"{label}: {i + 1}"), **kw)
+            for i in range(v.shape[1])]
 
 
-def plot_scenario(path: Path, runs: dict, *, title: str, time_unit: str, output: str,
-                  input_name: str, input_op: float, states=None) -> Path:
-    """One PNG; ``runs`` maps a label to a SimResult."""
+def scenario_png(runs: dict, *, title: str, time_unit: str, output: str, input_name: str,
+                 input_op: float, states=None) -> bytes:
+    """One figure as PNG bytes; ``runs`` maps a label to a SimResult.
+
+    Every user text (title, labels, variable names, units) is shown literally. The
+    figure is a bare :class:`~matplotlib.figure.Figure`, not registered with pyplot, so
+    nothing outlives the call, whatever fails.
+    """
     adaptive = any(np.any(np.asarray(r.k_hat) != 0) for r in runs.values())
     observed = [(label, r) for label, r in runs.items() if r.x_hat is not None]
     n_ax = 3 + adaptive + bool(observed)
-    fig, axes = plt.subplots(n_ax, 1, figsize=(8, 2.3 * n_ax + 0.6), sharex=True)
+    fig = Figure(figsize=(8, 2.3 * n_ax + 0.6))
+    axes = fig.subplots(n_ax, 1, sharex=True)
+    _draw(axes, runs, adaptive, observed, time_unit=time_unit, output=output,
+          input_name=input_name, input_op=input_op, states=states)
+    fig.suptitle(literal(title), fontsize=10)
+    fig.tight_layout()
+    return figure_png(fig)
+
+
+def _draw(axes, runs, adaptive, observed, *, time_unit, output, input_name, input_op,
+          states):
     for label, res in runs.items():
         _lines(axes[0], res.t, res.y, label if not res.extra else f"y, {label}")
         for name, values in res.extra.items():
-            axes[0].plot(res.t, values, linestyle="--", label=f"{name}, {label}")
+            axes[0].plot(res.t, values, linestyle="--", label=_key(f"{name}, {label}"))
         _lines(axes[1], res.t, np.asarray(res.u) + input_op, label, drawstyle="steps-post")
         _lines(axes[2], res.t, res.delta, label)
         if adaptive:
-            axes[3].plot(res.t, res.k_hat, label=label)
+            axes[3].plot(res.t, res.k_hat, label=_key(label))
     if observed:
         ax = axes[-1]
         for label, res in observed:
             err = np.asarray(res.x) - np.asarray(res.x_hat)
             for i, name in enumerate(states or [f"x{j + 1}" for j in range(err.shape[1])]):
-                ax.plot(res.t, err[:, i], label=f"{name}, {label}")
+                ax.plot(res.t, err[:, i], label=_key(f"{name}, {label}"))
         ax.set_ylabel("observer error x − x̂ (state units)")
         ax.legend(loc="best", fontsize=7)
     first = next(iter(runs.values()))
@@ -53,8 +73,8 @@ def plot_scenario(path: Path, runs: dict, *, title: str, time_unit: str, output:
     for i in range(1 if r.ndim == 1 else r.shape[1]):
         axes[0].plot(first.t, r if r.ndim == 1 else r[:, i], "k--", linewidth=0.8,
                      label="setpoint" if i == 0 else None)
-    axes[0].set_ylabel(f"{output} − {output}_op" if output != "y" else "y (deviation)")
-    axes[1].set_ylabel(f"{input_name}")
+    axes[0].set_ylabel(literal(f"{output} − {output}_op" if output != "y" else "y (deviation)"))
+    axes[1].set_ylabel(literal(input_name))
     lo, hi = first.u_limits
     for lim in (lo, hi):
         if np.isfinite(lim) and abs(lim) < 1e9:      # "no limit" is not drawn
@@ -62,12 +82,7 @@ def plot_scenario(path: Path, runs: dict, *, title: str, time_unit: str, output:
     axes[2].set_ylabel("sliding variable δ̂")
     if adaptive:
         axes[3].set_ylabel("adaptive gain k̂")
-    axes[-1].set_xlabel(f"time [{time_unit}]")
+    axes[-1].set_xlabel(literal(f"time [{time_unit}]"))
     for ax in axes:
         ax.grid(True, linewidth=0.3)
     axes[0].legend(loc="best", fontsize=7)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path

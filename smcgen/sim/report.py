@@ -3,20 +3,21 @@
 In: the model's name/title/units and ``{scenario: (SimResult, metrics, settings)}``.
 Out: files in the report folder (``metrics.json`` in the model-format §8 shape,
 ``metrics.md``, ``fig<N>.png`` with every scenario of a thesis figure in the same
-axes), and the JSON object itself.
+axes, ``<scenario>.png`` for a scenario without a figure), and the JSON object itself.
+Everything is rendered in memory and the files are written together at the end
+(:class:`~smcgen.sim.files.Staged`), so a failure leaves the previous report or none.
 """
 from __future__ import annotations
 
 import json
-import os
 import re
-import tempfile
 import textwrap
 from pathlib import Path
 
-from smcgen.sim.plots import plot_scenario
+from smcgen.sim.files import Staged, unique_filenames
+from smcgen.sim.plots import scenario_png
 
-__all__ = ["report_json", "metrics_markdown", "write_report", "METRIC_KEYS"]
+__all__ = ["report_json", "metrics_markdown", "figure_files", "write_report", "METRIC_KEYS"]
 
 METRIC_KEYS = ("iae", "ise", "settling_time", "overshoot", "tv_u", "max_abs_u",
                "saturated_time", "final_error")
@@ -43,16 +44,22 @@ def _fmt(v) -> str:
     return f"{v:.4g}"
 
 
+def _cell(text) -> str:
+    """User text in a Markdown table cell: one line, ``|`` escaped."""
+    return " ".join(str(text).split()).replace("|", "\\|")
+
+
 def metrics_markdown(title: str, results: dict, scenarios) -> str:
     cols = ["scenario", "figure", *METRIC_KEYS, "status_flags"]
-    lines = [f"# {title}: closed-loop metrics", "",
+    lines = [f"# {' '.join(str(title).split())}: closed-loop metrics", "",
              "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for name, (_, met, settings) in results.items():
-        fig = scenarios[name].get("figure", "")
-        row = [name, str(fig)] + [_fmt(met[k]) for k in METRIC_KEYS] + [str(met["status_flags"])]
+        fig = scenarios[name].get("figure") or ""
+        row = [_cell(name), _cell(fig), *(_fmt(met[k]) for k in METRIC_KEYS),
+               str(met["status_flags"])]
         lines.append("| " + " | ".join(row) + " |")
         for bname, (_, bmet) in (settings.get("baselines") or {}).items():
-            row = [f"↳ {bname}", ""] + [_fmt(bmet[k]) for k in METRIC_KEYS] + ["—"]
+            row = [f"↳ {_cell(bname)}", ""] + [_fmt(bmet[k]) for k in METRIC_KEYS] + ["—"]
             lines.append("| " + " | ".join(row) + " |")
     lines += ["", "iae, ise: integral of |e|, e²; settling_time: within 2 % of the initial error "
               "for the rest of the horizon (— if never); tv_u: total variation of u "
@@ -61,33 +68,34 @@ def metrics_markdown(title: str, results: dict, scenarios) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "w", encoding="utf-8") as fh:
-        fh.write(text)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
+def figure_files(results: dict, scenarios) -> dict:
+    """``{file name: [scenario, ...]}``: one PNG per thesis figure (its scenarios share
+    the axes), one per scenario without a figure; names safe and bounded
+    (:func:`~smcgen.sim.files.unique_filenames`)."""
+    groups: dict = {}
+    for name in results:
+        fig = scenarios[name].get("figure")
+        key = ("figure", str(fig)) if fig else ("scenario", name)
+        groups.setdefault(key, []).append(name)
+    # "4.5 (uncertainty corners)" -> fig4_5_uncertainty_corners.png
+    files = unique_filenames({k: "fig" + re.sub(r"[^0-9a-z]+", "_", k[1].lower()).strip("_")
+                              if k[0] == "figure" else k[1] for k in groups}, ".png")
+    return {files[k]: names for k, names in groups.items()}
 
 
 def write_report(out_dir, *, title: str, time_unit: str, output: str, input_name: str,
                  input_op: float, results: dict, scenarios, states=None) -> dict:
-    """Write metrics and plots; returns ``{"json": obj, "files": [paths]}``."""
+    """Write metrics and plots; returns ``{"json": obj, "files": [paths]}``.
+
+    The folder is created if missing; the files replace earlier ones of the same name
+    (a symbolic link among them is replaced, never written through).
+    """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     obj = report_json(results)
-    files = []
-    p = out / "metrics.json"
-    _write(p, json.dumps(obj, indent=2, allow_nan=False) + "\n")
-    files.append(p)
-    p = out / "metrics.md"
-    _write(p, metrics_markdown(title, results, scenarios))
-    files.append(p)
-    groups: dict = {}
-    for name in results:
-        fig = scenarios[name].get("figure")
-        stem = "fig" + re.sub(r"[^0-9A-Za-z]+", "_", fig).strip("_") if fig else name
-        groups.setdefault(stem, []).append(name)
-    for stem, names in groups.items():
+    st = Staged()
+    st.add(out / "metrics.json", json.dumps(obj, indent=2, allow_nan=False) + "\n")
+    st.add(out / "metrics.md", metrics_markdown(title, results, scenarios))
+    for fname, names in figure_files(results, scenarios).items():
         fig = scenarios[names[0]].get("figure")
         label = f" (thesis Fig. {fig})" if fig else ""
         # several scenarios share the axes and are told apart by the legend
@@ -101,8 +109,7 @@ def write_report(out_dir, *, title: str, time_unit: str, output: str, input_name
         for n in names:
             for bname, (bres, _) in (results[n][2].get("baselines") or {}).items():
                 runs.setdefault(bname, bres)
-        path = plot_scenario(out / f"{stem}.png", runs, title=full, states=states,
-                             time_unit=time_unit, output=output, input_name=input_name,
-                             input_op=input_op)
-        files.append(path)
-    return {"json": obj, "files": files}
+        st.add(out / fname, scenario_png(runs, title=full, states=states, time_unit=time_unit,
+                                         output=output, input_name=input_name,
+                                         input_op=input_op))
+    return {"json": obj, "files": st.commit()}
