@@ -111,20 +111,24 @@ def compile(model, out_dir, overrides=None, compiler=None):
     ``model`` is a ProcessModel or a path. An unchanged model (same model hash)
     reuses the library already in ``out_dir``.
     """
-    from smcgen.runtime import build, cached_build, load
+    from smcgen.runtime import build, build_lock, cached_build, load
     if isinstance(model, (str, Path)):
         path = Path(model)
         name = _model_name(path)
         if name is not None:
-            hit = cached_build(out_dir, name, model_hash_of_file(path, overrides))
-            if hit is not None:
-                return load(hit)
+            with build_lock(out_dir, name):
+                hit = cached_build(out_dir, name, model_hash_of_file(path, overrides))
+                if hit is not None:
+                    return load(hit)
         model = load_model(path)
-    hit = cached_build(out_dir, model.name, model_hash(model, overrides))
-    if hit is not None:
-        return load(hit)
-    gen = generate(synthesize(model, overrides))
-    return load(build(gen, out_dir, compiler))
+    # one build of a model name into one folder at a time (two processes compiling files
+    # with the same name would otherwise load each other's library)
+    with build_lock(out_dir, model.name):
+        hit = cached_build(out_dir, model.name, model_hash(model, overrides))
+        if hit is not None:
+            return load(hit)
+        gen = generate(synthesize(model, overrides))
+        return load(build(gen, out_dir, compiler))
 
 
 def regenerate(models_dir="models", generated_dir="generated", check=False) -> list:

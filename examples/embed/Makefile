@@ -6,7 +6,7 @@ CC ?= cc
 GEN ?= ../../generated/ch3_cstr
 CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Werror -pedantic
 
-closed_loop: main.c $(GEN)/ch3_cstr.c $(GEN)/ch3_cstr.h $(GEN)/ch3_cstr_casadi.c
+closed_loop: main.c $(GEN)/ch3_cstr.c $(GEN)/ch3_cstr.h $(GEN)/ch3_cstr_casadi.inc
 	$(CC) $(CFLAGS) -I$(GEN) -o $@ main.c $(GEN)/ch3_cstr.c -lm
 
 run: closed_loop

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 import tempfile
 from importlib import resources
 from pathlib import Path
@@ -21,6 +22,7 @@ import sympy as sp
 
 from smcgen import __version__
 from smcgen.codegen.casadi_bridge import to_casadi
+from smcgen.codegen.cstrings import comment, identifier, string_literal
 from smcgen.errors import CodegenError
 from smcgen.ir import ControllerLaw, GeneratedCode, thaw
 
@@ -110,12 +112,60 @@ def _casadi_functions(law: ControllerLaw) -> list:
 
 
 def _doc_lines(items) -> str:
-    return "\n".join(f" *   {line}" for line in items)
+    return "\n".join(f" *   {comment(line, 'a documentation line')}" for line in items)
+
+
+#: CasADi's auxiliary functions (casadi_sq, casadi_fmax, ...) are emitted without
+#: ``static``; made static here, so that only NAME_* is exported and the file can be
+#: compiled into NAME.c alone (it is included there, never compiled on its own).
+_CASADI_HELPER = re.compile(r"^(casadi_real|casadi_int|void|int) (casadi_\w+\()", re.M)
+
+
+def casadi_static(source: bytes) -> bytes:
+    """CasADi's generated C with every file-scope helper definition made ``static``."""
+    return _CASADI_HELPER.sub(r"static \1 \2", source.decode()).encode()
+
+
+_DIRECTIVE = re.compile(r"^#\s*(if|ifdef|ifndef|else|elif|endif)\b\s*(!?)\s*(\w*)\s*$")
+
+
+def resolve_flags(text: str, flags: dict) -> str:
+    """Evaluate ``#if FLAG`` / ``#if !FLAG`` / ``#else`` / ``#endif`` on the emission-time
+    flags (USE_OBS, USE_PRED): the disabled branch is dropped, so no dead code is
+    emitted. Other preprocessor conditionals (``#if defined(__GNUC__)``) are kept."""
+    out, stack = [], []          # stack entries: None (kept directive) or [active, taken]
+    for line in text.splitlines(keepends=True):
+        m = _DIRECTIVE.match(line.strip())
+        if m and m.group(1) == "if" and m.group(3) in flags and "(" not in line:
+            val = bool(flags[m.group(3)]) != (m.group(2) == "!")
+            stack.append([val])
+            continue
+        if m and m.group(1) in ("if", "ifdef", "ifndef", "elif") or (
+                line.lstrip().startswith("#if") and not m):
+            stack.append(None)
+        elif m and m.group(1) == "else" and stack and stack[-1] is not None:
+            stack[-1][0] = not stack[-1][0]
+            continue
+        elif m and m.group(1) == "endif":
+            top = stack.pop() if stack else None
+            if top is not None:
+                continue
+        if all(e is None or e[0] for e in stack):
+            out.append(line)
+    if stack:  # pragma: no cover - a template bug
+        raise CodegenError("unbalanced #if in a C template")
+    return "".join(out)
 
 
 def generate(law: ControllerLaw) -> GeneratedCode:
-    """Emit ``NAME.h``, ``NAME.c``, ``NAME_casadi.c`` and the manifest for ``law``."""
-    name = law.name
+    """Emit ``NAME.h``, ``NAME.c``, ``NAME_casadi.inc`` and the manifest for ``law``.
+
+    ``NAME_casadi.inc`` (CasADi's functions, all ``static``) is included by ``NAME.c``
+    and is not a translation unit of its own, so ``cc -c *.c`` builds the controller.
+    """
+    name = identifier(law.name, model=True)
+    for n in (*law.states, law.input, *law.measured):
+        identifier(n, "state or input name")
     if law.scheme not in TEMPLATES:
         raise CodegenError(f"no C template for scheme {law.scheme}")
     funcs = _casadi_functions(law)
@@ -126,7 +176,7 @@ def generate(law: ControllerLaw) -> GeneratedCode:
             for fn in funcs:
                 cg.add(fn)
             cg.generate(str(Path(tmp)) + "/")
-            casadi_c = (Path(tmp) / f"{name}_casadi.c").read_bytes()
+            casadi_c = casadi_static((Path(tmp) / f"{name}_casadi.c").read_bytes())
     sizes = {f"OBS_SZ_{k}": 1 for k in ("ARG", "RES", "IW", "W")}
     for fn in funcs:
         key = fn.name()[len(name) + 1:].upper()
@@ -135,14 +185,17 @@ def generate(law: ControllerLaw) -> GeneratedCode:
     ic = dict(law.int_constants)
     consts = [f"#define {k} {_f(v)}" for k, v in law.constants.items()]
     if law.scheme in _LINEAR:
-        consts.append(f"#define YMAX {_f(law.arrays['YMAX'][0])}")
+        consts.append(f"#define YLO {_f(law.arrays['YLO'][0])}")
+        consts.append(f"#define YHI {_f(law.arrays['YHI'][0])}")
     consts += [f"#define {k} {int(v)}" for k, v in ic.items()
                if k not in ("NX", "NY", "NU", "NBUF", "NLOOP")]
     lo, hi = law.constants["ULO"], law.constants["UHI"]
     uop = law.constants.get("UOP", 0.0)
     version_string = f"smcgen {__version__} {name} {law.model_hash}"
-    fields = [f"    double {f.name}[{f.length}];  /* {f.doc.replace('NAME', name)} */"
-              for f in law.state_fields]
+    title = comment(law.settings.get("title", name), "title")
+    time_unit = comment(law.settings.get("time_unit", "time units"), "time_unit")
+    fields = [f"    double {identifier(f.name)}[{int(f.length)}];  "
+              f"/* {comment(f.doc.replace('NAME', name))} */" for f in law.state_fields]
     state_doc = [f"{f.name}[{f.length}]: {f.doc.replace('NAME', name)}" for f in law.state_fields]
     state_doc.append("head, status: ring-buffer index, status bits of the last step")
     y_doc = [f"y[{j}] = {m} (operating value {law.operating_point[m]!r})"
@@ -159,23 +212,23 @@ def generate(law: ControllerLaw) -> GeneratedCode:
                      f"\n{name}_API int {name}_set_setpoint({name}_state *s, double r);")
     subst = {
         "NAME": name, "SCHEME": law.scheme, "VERSION": __version__, "HASH": law.model_hash,
-        "TITLE": str(law.settings.get("title", name)), "TIME_UNIT":
-        str(law.settings.get("time_unit", "time units")),
+        "TITLE": title, "TIME_UNIT": time_unit,
         "INPUT": law.input, "U_ABS_LO": _f(uop + lo), "U_ABS_HI": _f(uop + hi),
         "Y_DOC": _doc_lines(y_doc), "STATE_DOC": _doc_lines(state_doc),
         "GUARD": f"SMCGEN_{name.upper()}_H", "FIELDS": "\n".join(fields),
         "NX": ic["NX"], "NY": ic["NY"], "NU": ic["NU"], "NBUF": ic["NBUF"],
         "TS": _f(law.constants["TS"]), "CONSTANTS": "\n".join(consts),
         "XOP": ", ".join(_f(v) for v in law.arrays["XOP"]),
-        "YMAX": ", ".join(_f(v) for v in law.arrays["YMAX"]),
+        "YLO": ", ".join(_f(v) for v in law.arrays["YLO"]),
+        "YHI": ", ".join(_f(v) for v in law.arrays["YHI"]),
         "MEAS_IDX": ", ".join(str(int(v)) for v in law.arrays["MEAS_IDX"]),
-        "VERSION_STRING": version_string, "SCHEME_NOTE": _NOTES[law.scheme],
+        "VERSION_STRING": string_literal(version_string), "SCHEME_NOTE": _NOTES[law.scheme],
         "EXTRA_API": extra_api,
         "EQUATIONS": _LAW[law.scheme][0] if linear else "",
         "LAW": _LAW[law.scheme][1] if linear else "",
         "LAW_COMMIT": _LAW[law.scheme][2] if linear else "",
-        "DESIGN": ", ".join(f"{k} = {v}" for k, v in
-                            dict(law.settings.get("design_model") or {}).items()),
+        "DESIGN": comment(", ".join(f"{k} = {v}" for k, v in
+                                    dict(law.settings.get("design_model") or {}).items())),
         "PHI": ", ".join(_f(v) for v in law.arrays.get("PHI", ())),
         "GAM": ", ".join(_f(v) for v in law.arrays.get("GAM", ())),
         "AA": ", ".join(_f(v) for v in law.arrays.get("AA", ())),
@@ -183,7 +236,7 @@ def generate(law: ControllerLaw) -> GeneratedCode:
         "MDEC": ", ".join(_f(v) for v in law.arrays.get("MDEC", ())),
         "DELAY": ", ".join(str(int(v)) for v in law.arrays.get("DELAY", ())),
         "PAIR": ", ".join(str(int(v)) for v in law.arrays.get("PAIR", ())),
-        "PAIRING": str(list(law.settings.get("pairing") or [])),
+        "PAIRING": comment(str([int(v) for v in law.settings.get("pairing") or []])),
         "XO0": ", ".join(_f(v) for v in law.arrays["XO0"]), **sizes,
         "ARRAYS": "\n".join(f"static const double {k}[{len(law.arrays[k])}] = "
                             f"{{{', '.join(_f(v) for v in law.arrays[k])}}};"
@@ -197,9 +250,11 @@ def generate(law: ControllerLaw) -> GeneratedCode:
         source = _template(TEMPLATES[law.scheme]).substitute(subst)
     except KeyError as exc:  # pragma: no cover - template and emitter out of step
         raise CodegenError(f"template placeholder {exc} has no value") from None
+    flags = {k: ic[k] for k in ("USE_OBS", "USE_PRED") if k in ic}
+    source = resolve_flags(source, flags)
     files = {f"{name}.h": header.encode(), f"{name}.c": source.encode()}
     if casadi_c is not None:
-        files[f"{name}_casadi.c"] = casadi_c
+        files[f"{name}_casadi.inc"] = casadi_c
     digest = hashlib.sha256()
     for fname in sorted(files):
         digest.update(fname.encode() + b"\0" + files[fname] + b"\0")

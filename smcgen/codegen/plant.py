@@ -1,7 +1,7 @@
 """Code generation of the compiled scenario runner (plant + controller loop in C).
 
 In: the :class:`~smcgen.synthesis.plant.PlantModel` of a model and its
-:class:`~smcgen.ir.ControllerLaw`. Out: ``NAME_sim.c`` and ``NAME_plant_casadi.c``
+:class:`~smcgen.ir.ControllerLaw`. Out: ``NAME_sim.c`` and ``NAME_plant_casadi.inc``
 (CasADi: the plant right-hand side with the parameters as inputs, and the output),
 built together with ``NAME.c`` into ``libNAME_sim.so`` by the runtime. One library
 serves every scenario and Monte-Carlo sample of the model: parameters, shift,
@@ -16,7 +16,7 @@ import casadi as ca
 
 from smcgen import __version__
 from smcgen.codegen.casadi_bridge import to_casadi
-from smcgen.codegen.emit import _f, _template
+from smcgen.codegen.emit import _f, _template, casadi_static
 from smcgen.ir import ControllerLaw
 
 __all__ = ["generate_runner", "generate_matrix_runner", "MAX_DISTURBANCES"]
@@ -65,7 +65,7 @@ def generate_runner(law: ControllerLaw, pm) -> dict:
         cg.add(f_rhs)
         cg.add(f_out)
         cg.generate(str(Path(tmp)) + "/")
-        plant_c = (Path(tmp) / f"{name}_plant_casadi.c").read_bytes()
+        plant_c = casadi_static((Path(tmp) / f"{name}_plant_casadi.c").read_bytes())
     sizes = {}
     for key, fn in (("RHS", f_rhs), ("OUT", f_out)):
         sizes.update({f"{key}_SZ_ARG": max(1, fn.sz_arg()), f"{key}_SZ_RES": max(1, fn.sz_res()),
@@ -82,7 +82,7 @@ def generate_runner(law: ControllerLaw, pm) -> dict:
              else "0.0",
              **sizes}
     source = _template("sim_runner.c.tmpl").substitute(subst)
-    return {f"{name}_sim.c": source.encode(), f"{name}_plant_casadi.c": plant_c}
+    return {f"{name}_sim.c": source.encode(), f"{name}_plant_casadi.inc": plant_c}
 
 
 def generate_matrix_runner(law: ControllerLaw) -> dict:

@@ -4,10 +4,18 @@ The system C compiler is run with an argument list (never a shell), with
 ``-std=c99 -O2 -Wall -Wextra -Werror -pedantic``; CasADi's unused parameters
 are silenced by a pragma around its file only (see the C template). Every file
 is written to a temporary name and renamed, so an interrupted build leaves no
-half-written file. Nothing is written outside ``out_dir``.
+half-written file (an interrupted compiler run removes its temporary library).
+Nothing is written outside ``out_dir``. :func:`build_lock` (``fcntl.flock`` on
+``out_dir/.NAME.lock``) serialises builds of one model name into one folder, across
+processes. The manifest records the SHA-256 of the library it describes;
+:func:`cached_build` reuses a library only when its bytes still have that hash
+(integrity against stale, corrupted or foreign libraries: docs/security.md).
 """
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import hashlib
 import json
 import os
 import shutil
@@ -20,7 +28,7 @@ from smcgen.errors import BuildError
 from smcgen.ir import GeneratedCode
 
 __all__ = ["BuiltLibrary", "build", "build_runner", "CFLAGS", "find_compiler", "write_sources",
-           "cached_build"]
+           "cached_build", "build_lock", "file_sha256"]
 
 #: Strict flags for the whole translation unit (SPEC, embedding contract).
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")
@@ -65,23 +73,58 @@ def _atomic_write(path: Path, data: bytes) -> None:
         raise
 
 
-def _compile_shared(cc: str, sources: list, lib: Path) -> None:
-    """Compile ``sources`` into the shared library ``lib`` (atomically, via a temporary)."""
+#: Longest a compiler run may take (a generated controller compiles in seconds).
+COMPILE_TIMEOUT_S = 300
+
+
+def file_sha256(path) -> str:
+    """SHA-256 (hex) of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+@contextlib.contextmanager
+def build_lock(out_dir, name: str):
+    """Exclusive lock of model ``name``'s build in ``out_dir`` (blocks until free)."""
+    out = Path(out_dir).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    path = _inside(out, f".{name}.lock")
+    fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)           # closing releases the lock
+
+
+def _compile_shared(cc: str, sources: list, lib: Path) -> str:
+    """Compile ``sources`` into the shared library ``lib`` (atomically, via a temporary);
+    returns the library's SHA-256."""
     out = lib.parent
     fd, tmp = tempfile.mkstemp(dir=out, prefix=f".{lib.stem}.", suffix=".so")
     os.close(fd)
     cmd = [cc, *CFLAGS, *_SHARED, "-o", tmp, *(str(p) for p in sources), "-lm"]
     try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, check=False, cwd=out)
-    except OSError as exc:
+        try:
+            proc = subprocess.run(cmd, capture_output=True, text=True, check=False, cwd=out,
+                                  timeout=COMPILE_TIMEOUT_S)
+        except OSError as exc:
+            raise BuildError(f"could not run the C compiler {cc}: {exc}") from None
+        except subprocess.TimeoutExpired:
+            raise BuildError(f"the C compiler did not finish within {COMPILE_TIMEOUT_S} s: "
+                             f"{' '.join(cmd)}") from None
+        if proc.returncode != 0:
+            raise BuildError(f"error while executing command: {' '.join(cmd)}\n"
+                             f"command output:\n{proc.stdout}{proc.stderr}")
+        os.chmod(tmp, 0o755)
+        digest = file_sha256(tmp)
+        os.replace(tmp, lib)
+        return digest
+    finally:                   # also on Ctrl-C: no temporary library is left behind
         Path(tmp).unlink(missing_ok=True)
-        raise BuildError(f"could not run the C compiler {cc}: {exc}") from None
-    if proc.returncode != 0:
-        Path(tmp).unlink(missing_ok=True)
-        raise BuildError(f"error while executing command: {' '.join(cmd)}\n"
-                         f"command output:\n{proc.stdout}{proc.stderr}")
-    os.chmod(tmp, 0o755)
-    os.replace(tmp, lib)
 
 
 def write_sources(gen: GeneratedCode, out_dir) -> Path:
@@ -107,6 +150,11 @@ def cached_build(out_dir, name: str, model_hash: str) -> BuiltLibrary | None:
     if manifest.get("model_hash") != model_hash or manifest.get("built_hash") != \
             manifest.get("content_hash"):
         return None
+    try:
+        if file_sha256(lib) != manifest.get("library_sha256"):
+            return None        # modified, truncated or replaced since it was built: rebuild
+    except OSError:
+        return None
     return BuiltLibrary(name, lib, out, manifest, True)
 
 
@@ -121,9 +169,10 @@ def build(gen: GeneratedCode, out_dir, compiler: str | None = None) -> BuiltLibr
     out = write_sources(gen, out_dir)
     cc = compiler or find_compiler()
     lib = _inside(out, f"lib{gen.name}.so")
-    _compile_shared(cc, [out / f"{gen.name}.c"], lib)
+    digest = _compile_shared(cc, [out / f"{gen.name}.c"], lib)
     manifest = dict(gen.manifest)
     manifest["built_hash"] = gen.content_hash
+    manifest["library_sha256"] = digest
     manifest["build"] = {"compiler": os.path.basename(cc), "flags": list(CFLAGS + _SHARED)}
     _atomic_write(_inside(out, f"{gen.name}.manifest.json"),
                   (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode())
@@ -140,11 +189,17 @@ def build_runner(built: BuiltLibrary, files: dict, model_hash: str,
     name = built.name
     stamp = _inside(out, f"{name}_sim.hash")
     lib = _inside(out, f"lib{name}_sim.so")
-    if lib.is_file() and stamp.is_file() and stamp.read_text().strip() == model_hash:
+    with build_lock(out, f"{name}_sim"):
+        if lib.is_file() and stamp.is_file():
+            try:
+                recorded = stamp.read_text().split()
+                if recorded == [model_hash, file_sha256(lib)]:
+                    return lib
+            except OSError:
+                pass
+        for fname in sorted(files):
+            _atomic_write(_inside(out, fname), files[fname])
+        digest = _compile_shared(compiler or find_compiler(),
+                                 [out / f"{name}.c", out / f"{name}_sim.c"], lib)
+        _atomic_write(stamp, f"{model_hash} {digest}\n".encode())
         return lib
-    for fname in sorted(files):
-        _atomic_write(_inside(out, fname), files[fname])
-    _compile_shared(compiler or find_compiler(), [out / f"{name}.c", out / f"{name}_sim.c"],
-                    lib)
-    _atomic_write(stamp, (model_hash + "\n").encode())
-    return lib

@@ -1,8 +1,11 @@
 """Load a built controller library with ctypes -> :class:`CompiledController`.
 
-Every symbol gets its argtypes/restype; the library's version string (smcgen
-version, model name, model hash) must equal the manifest's, or the library is
-refused (:class:`StaleLibraryError`). ``step`` passes integer addresses of
+Every symbol gets its argtypes/restype; the library's SHA-256 must equal the
+manifest's ``library_sha256`` and its version string (smcgen version, model name,
+model hash) the manifest's ``version_string``, or the library is refused
+(:class:`StaleLibraryError`). Buffer sizes come from the library itself
+(``NAME_dims``, ``NAME_state_size``), never from the manifest alone: a manifest that
+disagrees with them is refused. ``step`` passes integer addresses of
 preallocated buffers, the cheapest ctypes call.
 """
 from __future__ import annotations
@@ -48,6 +51,11 @@ class CompiledController:
             content = hashlib.sha256(Path(path).read_bytes()).hexdigest()
         except OSError as exc:
             raise StaleLibraryError(f"cannot read {path}: {exc.strerror}") from None
+        expected = man.get("library_sha256")
+        if expected is not None and content != expected:
+            raise StaleLibraryError(f"{path} has SHA-256 {content[:16]}... but its manifest "
+                                    f"records {str(expected)[:16]}...: the library was "
+                                    "modified or replaced after it was built; recompile")
         if _LOADED.get(path, content) != content:
             copy = built.directory / f".lib{self.name}.{content[:16]}.so"
             if not copy.exists():
@@ -64,6 +72,7 @@ class CompiledController:
             self._step = getattr(lib, f"{n}_step")
             version = getattr(lib, f"{n}_version")
             size = getattr(lib, f"{n}_state_size")
+            dims = getattr(lib, f"{n}_dims")
         except AttributeError as exc:
             raise StaleLibraryError(f"{path} is not the library of model {n}: {exc}") from None
         self._init.argtypes = [ctypes.c_void_p]
@@ -89,8 +98,19 @@ class CompiledController:
         self._struct = _struct_type(n, man["state_fields"])()
         if ctypes.sizeof(self._struct) != size():
             raise StaleLibraryError(f"state layout of {path} does not match its manifest")
+        dims.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+        dims.restype = ctypes.c_int
+        ny, nu = ctypes.c_int(-1), ctypes.c_int(-1)
+        if dims(ctypes.addressof(ny), ctypes.addressof(nu)) != 0 or ny.value < 1 \
+                or nu.value < 1:
+            raise StaleLibraryError(f"{path}: {n}_dims reports no valid sizes")
         sizes = man["sizes"]
-        self.ny, self.nu = int(sizes["NY"]), int(sizes["NU"])
+        if (sizes.get("NY"), sizes.get("NU")) != (ny.value, nu.value):
+            raise StaleLibraryError(f"manifest of {path} says NY={sizes.get('NY')}, "
+                                    f"NU={sizes.get('NU')} but the library has NY={ny.value}, "
+                                    f"NU={nu.value}: the manifest is stale or edited; "
+                                    "recompile")
+        self.ny, self.nu = ny.value, nu.value
         self._y = (ctypes.c_double * self.ny)()
         self._u = (ctypes.c_double * self.nu)()
         self._sp = ctypes.addressof(self._struct)

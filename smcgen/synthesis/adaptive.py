@@ -13,9 +13,10 @@ and the nonlinear predictor (3.20): ẋ* = f(x*) + g(x*) u(t),
 ẋ̃ = f(x̃) + g(x̃) u(t − θ̃), x̂ = x + x* − x̃, both started at the operating
 point and integrated with RK4 over each sample (u held, zero-order hold).
 θ̃ must be a whole number of samples, so the ring buffer of past commands is
-exact. Guards (SPEC, embedding contract): a measurement that is not finite or
-is absurdly far from the operating point, or a non-finite intermediate, holds
-the last command; |a(x̂)| below ``a_guard`` divides by ±a_guard instead
+exact. Guards (SPEC, embedding contract; numbers in guards.py): a measurement
+that is not finite or is outside its window (the region widened by its width),
+or a non-finite intermediate, holds the last command; k̂ is projected onto
+[0, k_max]; |a(x̂)| below ``a_guard`` divides by ±a_guard instead
 (bounded by the input limits); the command is clipped to the input limits.
 """
 from __future__ import annotations
@@ -30,17 +31,15 @@ import sympy as sp
 from smcgen.analysis.bounds import f_max as compute_f_max
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw, ProcessKind, StateField, freeze
+from smcgen.synthesis.guards import (K_MIN, check_buffer, check_substeps, default_k_max,
+                                     measurement_window)
 from smcgen.synthesis.settings import ADAPTIVE_DEFAULTS, merge_settings
 
-__all__ = ["synthesize_adaptive", "sliding_coefficients", "A_GUARD_FRACTION", "K_MAX",
-           "MEASUREMENT_RANGE", "predictor_observer", "E"]
+__all__ = ["synthesize_adaptive", "sliding_coefficients", "A_GUARD_FRACTION",
+           "predictor_observer", "E"]
 
 #: |a(x̂)| below this fraction of |a(0)| triggers the division guard.
 A_GUARD_FRACTION = 1e-3
-#: Upper clamp of the adaptive gain k̂ (keeps the state finite after a fault burst).
-K_MAX = 1e9
-#: A measurement further than this many times max(1, |X_op|) from the operating point is invalid.
-MEASUREMENT_RANGE = 1e6
 #: The predictor's RK4 sub-step keeps |λ_max| h below this.
 RK4_STEP_BOUND = 0.1
 
@@ -160,6 +159,11 @@ def assemble(an: Analysis, settings: dict, scheme: str, *, delta, a, b, da, db, 
     gamma = _number(settings, "gain.gamma", positive=True)
     if k0 < 0:
         raise SynthesisError("controller.gain.k0 must be >= 0 (3.22)")
+    k_max = (default_k_max(k0, ts) if (settings.get("gain") or {}).get("k_max") is None
+             else _number(settings, "gain.k_max", positive=True))
+    if k_max < k0:
+        raise SynthesisError(f"controller.gain.k_max = {k_max:g} is below k0 = {k0:g}; the "
+                             "adaptive gain is projected onto [0, k_max]: raise k_max")
     bounds = settings.get("bounds")
     bounds = {"f_max": "auto", "b_min": "auto"} if bounds in (None, "auto") else dict(bounds)
     notes = []
@@ -213,7 +217,7 @@ def assemble(an: Analysis, settings: dict, scheme: str, *, delta, a, b, da, db, 
     measured_names = po.measured_names
     resolved = {
         "scheme": scheme, "sample_time": ts, "sliding": {"c": list(c)}, "beta": beta,
-        "gain": {"k0": k0, "gamma": gamma}, "bounds": {"f_max": f_max, "b_min": b_min},
+        "gain": {"k0": k0, "gamma": gamma, "k_max": k_max}, "bounds": {"f_max": f_max, "b_min": b_min},
         "predictor": ({"delay": steps * ts, "samples": steps} if use_pred else None),
         "observer": observer, "input_limits": [lo, hi], "a_guard": a_guard,
         "rk4_substeps": substeps, "title": model.title, "time_unit": model.time_unit,
@@ -224,7 +228,7 @@ def assemble(an: Analysis, settings: dict, scheme: str, *, delta, a, b, da, db, 
         constants=freeze({"TS": ts, "BETA": beta, "K0": k0, "GAMMA": gamma, "FMAX": f_max,
                           "BMIN": b_min, "ULO": float(lo), "UHI": float(hi),
                           "UOP": float(ss.operating_point[ss.input]), "AGUARD": a_guard,
-                          "ASIGN": 1.0 if a_op > 0 else -1.0, "KMAX": K_MAX,
+                          "ASIGN": 1.0 if a_op > 0 else -1.0, "KMIN": K_MIN, "KMAX": k_max,
                           "LAMBDA_S": float(lambda_s)}),
         int_constants=freeze({"NX": len(x), "NY": len(meas_idx), "NU": 1, "NBUF": po.nbuf,
                               "DELAY_STEPS": steps, "USE_PRED": int(use_pred),
@@ -233,6 +237,13 @@ def assemble(an: Analysis, settings: dict, scheme: str, *, delta, a, b, da, db, 
         state_fields=tuple(fields), measured=tuple(measured_names), states=tuple(ss.states),
         input=ss.input, operating_point=ss.operating_point, settings=freeze(resolved),
         model_hash="", notes=tuple(notes))
+
+
+def _windows(model, op: list, meas_idx: list) -> dict:
+    """YLO/YHI: the accepted deviation window of each measured state (guards.py)."""
+    states = list(model.state_space.states)
+    win = [measurement_window(op[i], model.region.get(states[i])) for i in meas_idx]
+    return {"YLO": tuple(w[0] for w in win), "YHI": tuple(w[1] for w in win)}
 
 
 @dataclass(frozen=True)
@@ -250,7 +261,7 @@ class PredictorObserver:
     observer: dict | None     # resolved observer settings
     meas_idx: list
     measured_names: list
-    arrays: dict              # XOP, YMAX, MEAS_IDX, XO0
+    arrays: dict              # XOP, YLO, YHI, MEAS_IDX, XO0
 
 
 def predictor_observer(an: Analysis, settings: dict, ts: float) -> PredictorObserver:
@@ -276,14 +287,15 @@ def predictor_observer(an: Analysis, settings: dict, ts: float) -> PredictorObse
     g = [sp.sympify(e).xreplace(nominal) for e in ss.g]
     rhs = [fi + gi * ss.u for fi, gi in zip(f, g)]
     lam = max(abs(complex(p)) for p in an.linearization.poles) if len(x) else 0.0
-    substeps = max(1, math.ceil(ts * lam / RK4_STEP_BOUND))
+    substeps = check_substeps(max(1, math.ceil(ts * lam / RK4_STEP_BOUND)), ts, lam)
     op = [ss.operating_point[s] for s in ss.states]
     obs_settings = settings.get("observer")
     measured_names = list(model.measured)
     if obs_settings:
         measured_names = [obs_settings.get("measured") or model.measured[0]]
     meas_idx = [list(ss.states).index(m) for m in measured_names]
-    nbuf = max(steps, 1)
+    nbuf = check_buffer(max(steps, 1), ts, f"the predictor delay θ̃ = {steps * ts:g}",
+                        1 + len(x))
     functions = {
         "pred": {"kind": "rk4", "x": list(x), "u": ss.u, "extra": [], "rhs": rhs,
                  "steps": substeps, "h": ts / substeps},
@@ -319,7 +331,7 @@ def predictor_observer(an: Analysis, settings: dict, ts: float) -> PredictorObse
         observer = {"measured": measured, "poles": list(obs_settings["poles"]),
                     "gains": dict(og.gains), "boundary_layer": beta_ob}
     arrays = {"XOP": tuple(op),
-              "YMAX": tuple(MEASUREMENT_RANGE * max(1.0, abs(op[i])) for i in meas_idx),
+              **_windows(model, op, meas_idx),
               "MEAS_IDX": tuple(meas_idx), "XO0": tuple(xo0)}
     return PredictorObserver(use_pred=use_pred, steps=steps, substeps=substeps, nbuf=nbuf,
                              functions=functions, pred_fields=pred_fields,

@@ -21,6 +21,7 @@ from scipy.linalg import expm
 
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw, ProcessKind, StateField, freeze
+from smcgen.synthesis.guards import check_buffer, output_window
 from smcgen.synthesis.settings import merge_settings
 
 __all__ = ["synthesize_decentralized"]
@@ -89,7 +90,12 @@ def synthesize_decentralized(an: Analysis, overrides: Mapping | None = None) -> 
         pred = settings.get("predictor", {})
         theta = p["theta"] if pred is not None else 0.0
         delays.append(int(round(theta / ts)))
-    dmax = max(max(delays), 1)
+    dmax = check_buffer(max(max(delays), 1), ts, f"the longest loop delay {max(delays) * ts:g}",
+                        n)
+    # the window of output i: 10x the largest steady deviation the inputs can reach (guards)
+    Kmat = [[abs(float(ma.elements[i][j].parameters["K"])) for j in range(n)]
+            for i in range(n)]
+    win = [output_window(sum(Kmat[i]) * ubar) for i in range(n)]
     fields = (
         StateField("xs", n, "x2*: delay-free model output of each loop (2.24)"),
         StateField("xt", n, "x2~: model output with the loop's delay"),
@@ -116,7 +122,8 @@ def synthesize_decentralized(an: Analysis, overrides: Mapping | None = None) -> 
         int_constants=freeze({"NX": n, "NY": n, "NU": n, "NBUF": dmax, "NLOOP": n}),
         arrays=freeze({"AA": tuple(a), "BB": tuple(b), "PHI": tuple(phi), "GAM": tuple(gam),
                        "DELAY": tuple(delays), "MDEC": tuple(M.ravel()),
-                       "PAIR": tuple(pairing), "XOP": (0.0,) * n, "YMAX": (1e12,) * n,
+                       "PAIR": tuple(pairing), "XOP": (0.0,) * n,
+                       "YLO": tuple(w[0] for w in win), "YHI": tuple(w[1] for w in win),
                        "MEAS_IDX": tuple(range(n)), "XO0": (0.0,)}),
         state_fields=fields, measured=tuple(f"y{i + 1}" for i in range(n)),
         states=tuple(f"y{i + 1}" for i in range(n)), input="u",

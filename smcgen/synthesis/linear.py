@@ -27,6 +27,7 @@ from scipy.linalg import expm
 
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw, ProcessKind, StateField, freeze
+from smcgen.synthesis.guards import check_buffer, output_window
 from smcgen.synthesis.settings import merge_settings
 
 __all__ = ["synthesize_linear", "design_parameters", "LINEAR_DEFAULTS"]
@@ -145,7 +146,8 @@ def synthesize_linear(an: Analysis, overrides: Mapping | None = None) -> Control
         u_op = float(model.state_space.operating_point[model.state_space.input])
     else:
         y_op, u_op = 0.0, 0.0
-    nbuf = max(steps, 1)
+    nbuf = check_buffer(max(steps, 1), ts, f"the predictor delay θ̃ = {steps * ts:g}", 1)
+    ylo, yhi = output_window(max(abs(K) * ubar, abs(y_op)))
     fields = [
         StateField("xs", n, "x*: delay-free model prediction (2.3)"),
         StateField("xt", n, "x~: model with the estimated delay (2.2)"),
@@ -173,7 +175,7 @@ def synthesize_linear(an: Analysis, overrides: Mapping | None = None) -> Control
                               "USE_PRED": int(pred is not None)}),
         arrays=freeze({"PHI": tuple(float(v) for v in phi.ravel()),
                        "GAM": tuple(float(v) for v in gam.ravel()), "XOP": (y_op,),
-                       "YMAX": (1e6 * max(1.0, abs(y_op)),), "MEAS_IDX": (0,),
+                       "YLO": (ylo,), "YHI": (yhi,), "MEAS_IDX": (0,),
                        "XO0": (0.0,)}),
         state_fields=tuple(fields), measured=("y",), states=("y",),
         input=(model.state_space.input if model.state_space else "u"),

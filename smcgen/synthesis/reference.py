@@ -82,7 +82,8 @@ class NonlinearReferenceBase:
         self.c = dict(law.constants)
         self.i = dict(law.int_constants)
         self.xop = list(law.arrays["XOP"])
-        self.ymax = list(law.arrays["YMAX"])
+        self.ylo = list(law.arrays["YLO"])
+        self.yhi = list(law.arrays["YHI"])
         self.meas = list(law.arrays["MEAS_IDX"])
         self.reset()
 
@@ -95,7 +96,7 @@ class NonlinearReferenceBase:
         x = [0.0] * self.i["NX"]
         for j, idx in enumerate(self.meas):
             v = float(y[j]) - self.xop[idx]
-            if not math.isfinite(v) or abs(v) > self.ymax[j]:
+            if not math.isfinite(v) or v < self.ylo[j] or v > self.yhi[j]:
                 valid = False
             x[idx] = v
         return x, valid
@@ -168,7 +169,7 @@ class ReferenceController(NonlinearReferenceBase):
         cmd, flags = hold_and_clip(cmd, valid, flags, self.u_last, c)
         if valid:
             k = self.k_hat + c["TS"] * c["GAMMA"] * delta * delta
-            self.k_hat = k if k < c["KMAX"] else c["KMAX"]
+            self.k_hat = c["KMAX"] if k > c["KMAX"] else (c["KMIN"] if k < c["KMIN"] else k)
         self._advance(y, valid, cmd)
         self.u_last = cmd
         self.t += c["TS"]
@@ -218,7 +219,8 @@ class LinearReference:
         c = self.c
         flags, valid = 0, True
         yd = float(y[0]) - c["YOP"]
-        if not math.isfinite(yd) or abs(yd) > self.law.arrays["YMAX"][0]:
+        if (not math.isfinite(yd) or yd < self.law.arrays["YLO"][0]
+                or yd > self.law.arrays["YHI"][0]):
             valid = False
         cmd = delta = 0.0
         if valid:
@@ -285,7 +287,8 @@ class DecentralizedReference:
     def step(self, y):
         c, a, n, dm = self.c, self.a, self.n, self.dmax
         y = [float(v) for v in y]
-        valid = all(math.isfinite(v) for v in y)
+        valid = all(math.isfinite(v) and a["YLO"][i] <= v <= a["YHI"][i]
+                    for i, v in enumerate(y))
         flags = 0
         v = [0.0] * n
         delta = [0.0] * n

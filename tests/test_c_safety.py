@@ -1,0 +1,356 @@
+"""The emitted C is safe to build and embed (issue 9): no undefined behaviour under
+AddressSanitizer/UBSan at -O0 and -O2 with the same closed loop, buildable every way
+(`cc -c *.c && cc *.o`), only NAME_* exported without -fvisibility=hidden, C++-ready,
+no user text outside its comment, measurement/gain guards, and library integrity."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import textwrap
+
+import numpy as np
+import pytest
+from conftest import MODELS, ROOT
+
+from smcgen.codegen.cstrings import comment, identifier, string_literal
+from smcgen.errors import CodegenError
+from smcgen.pipeline import compile, load_model, run_scenario
+
+CC = shutil.which("cc") or shutil.which("gcc")
+GENERATED = sorted(p.name for p in (ROOT / "generated").iterdir() if p.is_dir())
+STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
+SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g"]
+SAN_ENV = {**os.environ, "ASAN_OPTIONS": "detect_leaks=0:abort_on_error=0",
+           "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1"}
+
+pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler")
+
+
+def _driver(name: str, scheme: str) -> str:
+    """A C main that replays measurements (and setpoints) from stdin through NAME_step."""
+    if scheme in ("sopdt_smc", "fopdt_smc"):
+        setpoint = f"{name}_set_setpoint(&s, r[0]);"
+        nr = 1
+    elif scheme == "decentralized_smc":
+        setpoint = f"for (i = 0; i < {name}_NY; ++i) {name}_set_setpoint(&s, i, r[i]);"
+        nr = f"{name}_NY"
+    else:
+        setpoint, nr = "", 1
+    return textwrap.dedent(f"""\
+        #include <stdio.h>
+        #include "{name}.h"
+        int main(void) {{
+            {name}_state s;
+            double y[{name}_NY], u[{name}_NU], r[{nr}];
+            int i, st;
+            if ({name}_init(&s) != 0) return 2;
+            for (;;) {{
+                for (i = 0; i < {nr}; ++i) if (scanf("%lf", &r[i]) != 1) return 0;
+                for (i = 0; i < {name}_NY; ++i) if (scanf("%lf", &y[i]) != 1) return 3;
+                {setpoint}
+                st = {name}_step(&s, y, u);
+                for (i = 0; i < {name}_NU; ++i) printf("%.17g ", u[i]);
+                printf("%d\\n", st);
+            }}
+        }}
+        """)
+
+
+def _scenario(model):
+    """The first closed-loop scenario without measurement noise or offset, run by the
+    committed controller (no controller overrides)."""
+    for sname, sc in model.scenarios.items():
+        if not sc.get("open_loop") and not sc.get("measurement") and not sc.get("controller"):
+            return sname
+    pytest.skip("no noise-free closed-loop scenario")
+
+
+def _replay_input(model, res, manifest) -> tuple[str, int]:
+    """Measurements as the controller saw them in the Python closed loop (absolute units),
+    one sample a line, preceded by the setpoint the loop had then."""
+    y_abs = []
+    if manifest["scheme"] in ("sopdt_smc", "fopdt_smc"):
+        yop = manifest["constants"]["YOP"]
+        y_abs = (yop + np.asarray(res.y)).reshape(-1, 1)
+        r = (yop + np.asarray(res.r)).reshape(-1, 1)
+    elif manifest["scheme"] == "decentralized_smc":
+        y_abs = np.asarray(res.y).reshape(len(res.t), -1)
+        r = np.asarray(res.r).reshape(len(res.t), -1)
+    else:
+        states = manifest["states"]
+        op = manifest["operating_point"]
+        cols = [states.index(m) for m in manifest["measured"]]
+        y_abs = np.column_stack([op[states[c]] + res.x[:, c] for c in cols])
+        r = np.zeros((len(res.t), 1))
+    lines = [" ".join(repr(float(v)) for v in (*rr, *yy)) for rr, yy in zip(r, y_abs)]
+    return "\n".join(lines) + "\n", len(lines)
+
+
+def _build(folder, name, exe, flags):
+    src = folder / f"{name}.c"
+    subprocess.run([CC, *STRICT, *flags, f"-I{folder}", "-o", str(exe), str(exe) + ".c",
+                    str(src), "-lm"], check=True, capture_output=True, text=True)
+
+
+def _run(exe, stdin):
+    proc = subprocess.run([str(exe)], input=stdin, capture_output=True, text=True,
+                          env=SAN_ENV, timeout=600)
+    return proc
+
+
+@pytest.mark.parametrize("name", GENERATED)
+def test_committed_c_is_clean_under_sanitizers_at_O0_and_O2(name, tmp_path):
+    """Every committed generated/NAME replays its Python closed loop under ASan+UBSan at
+    -O0 and at -O2: no sanitizer report, and the same command sequence (to 1e-12) as each
+    other and as the Python closed loop (to 1e-9)."""
+    folder = ROOT / "generated" / name
+    manifest = json.loads((folder / f"{name}.manifest.json").read_text())
+    model = load_model(MODELS / f"{name}.yaml")
+    sname = _scenario(model)
+    res, _, _ = run_scenario(model, sname, tmp_path / "build")
+    stdin, n = _replay_input(model, res, manifest)
+    outs = {}
+    for opt in ("-O0", "-O2"):
+        exe = tmp_path / f"replay{opt}"
+        (tmp_path / f"replay{opt}.c").write_text(_driver(name, manifest["scheme"]))
+        _build(folder, name, exe, [opt, *SANITIZE])
+        proc = _run(exe, stdin)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        assert "runtime error" not in proc.stderr and "AddressSanitizer" not in proc.stderr
+        rows = [line.split() for line in proc.stdout.splitlines()]
+        assert len(rows) == n
+        outs[opt] = np.array([[float(v) for v in row[:-1]] for row in rows])
+    np.testing.assert_allclose(outs["-O0"], outs["-O2"], rtol=1e-12, atol=1e-12)
+    uop = manifest["constants"].get("UOP", 0.0)
+    u_py = np.asarray(res.u).reshape(n, -1)
+    np.testing.assert_allclose(outs["-O2"] - uop, u_py, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", GENERATED)
+def test_every_c_file_of_the_folder_builds_and_links(name, tmp_path):
+    """What a CMake glob does: compile every *.c of generated/NAME, link them with a main;
+    also compiled as C++ (the header's extern "C")."""
+    folder = tmp_path / name
+    shutil.copytree(ROOT / "generated" / name, folder)
+    manifest = json.loads((folder / f"{name}.manifest.json").read_text())
+    (folder / "main.c").write_text(_driver(name, manifest["scheme"]))
+    sources = sorted(p.name for p in folder.glob("*.c"))
+    assert sources == sorted([f"{name}.c", "main.c"])   # the CasADi part is an include file
+    for src in sources:
+        subprocess.run([CC, *STRICT, "-O2", "-c", src], cwd=folder, check=True)
+    objs = sorted(p.name for p in folder.glob("*.o"))
+    subprocess.run([CC, "-o", "prog", *objs, "-lm"], cwd=folder, check=True)
+    assert _run(folder / "prog", "").returncode == 0
+    cxx = shutil.which("c++") or shutil.which("g++")
+    if cxx:
+        (folder / "user.cpp").write_text(f'#include "{name}.h"\nint main() {{ {name}_state s; '
+                                         f'return {name}_init(&s); }}\n')
+        subprocess.run([cxx, "-o", "userpp", "user.cpp", f"{name}.o", "-lm"], cwd=folder,
+                       check=True)
+        assert _run(folder / "userpp", "").returncode == 0
+
+
+@pytest.mark.parametrize("name", GENERATED)
+def test_only_name_symbols_without_visibility_flags(name, tmp_path):
+    """nm of the object compiled with no visibility flag: every global symbol is NAME_*,
+    so CasADi's helpers (casadi_sq, casadi_fmax, ...) are static."""
+    obj = tmp_path / f"{name}.o"
+    subprocess.run([CC, *STRICT, "-O2", "-fPIC", "-c", "-o", str(obj),
+                    str(ROOT / "generated" / name / f"{name}.c")], check=True)
+    out = subprocess.run(["nm", "-g", "--defined-only", str(obj)], capture_output=True,
+                         text=True, check=True).stdout
+    symbols = {line.split()[-1] for line in out.splitlines() if line.strip()}
+    assert symbols and all(s.startswith(f"{name}_") for s in symbols), symbols
+    assert f"{name}_dims" in symbols
+
+
+@pytest.mark.parametrize("name", GENERATED)
+def test_no_disabled_code_and_fast_math_refused(name, tmp_path):
+    src = (ROOT / "generated" / name / f"{name}.c").read_text()
+    for flag in ("USE_OBS", "USE_PRED"):
+        assert f"#if {flag}" not in src and f"#if !{flag}" not in src
+    proc = subprocess.run([CC, "-std=c99", "-O2", "-ffast-math", "-c", "-o",
+                           str(tmp_path / "x.o"), str(ROOT / "generated" / name / f"{name}.c")],
+                          capture_output=True, text=True)
+    assert proc.returncode != 0 and "fast-math" in proc.stderr
+
+
+# --- user text in the C -------------------------------------------------------------------
+
+INJECT = "CSTR */ __attribute__((constructor)) static void pwn(void) { } /* tail"
+
+
+def test_comment_escaping_is_closed_under_nesting():
+    for text in (INJECT, "*/*/", "**//", "/*/", "a*" + "/" * 5, "??/ trigraph", "end\\"):
+        out = comment(text)
+        assert "*/" not in out and "/*" not in out and "??" not in out
+        assert not out.endswith("\\")
+    for bad in ("two\nlines", "tab\tx", "nul\x00", "cr\r", "ls\u2028"):
+        with pytest.raises(CodegenError, match="control character or line break"):
+            comment(bad)
+
+
+def test_string_literal_and_identifiers():
+    lit = string_literal('smcgen "x" \\ ?')
+    assert lit == '"smcgen \\"x\\" \\\\ \\077"'
+    assert identifier("a_1") == "a_1"
+    for bad in ("a\n", "1a", "a-b", "", "a b", "A" if False else "ä"):
+        with pytest.raises(CodegenError):
+            identifier(bad, model=True)
+
+
+def test_title_and_time_unit_cannot_inject_code(tmp_path):
+    """A title/time_unit that tries to close the comment and add a constructor compiles
+    into a comment only: the library has no such function and loads normally."""
+    text = (MODELS / "ch3_cstr.yaml").read_text()
+    text = text.replace("name: ch3_cstr", "name: inj_cstr", 1)
+    text = "\n".join(line for line in text.splitlines()
+                     if not line.startswith(("title:", "time_unit:")))
+    text += f'\ntitle: "{INJECT}"\ntime_unit: "min */ int evil; /*"\n'
+    path = tmp_path / "inj_cstr.yaml"
+    path.write_text(text)
+    ctrl = compile(path, tmp_path / "build")
+    header = (tmp_path / "build" / "inj_cstr.h").read_text()
+    assert "* / __attribute__" in header and "evil" in header
+    lib = tmp_path / "build" / "libinj_cstr.so"
+    out = subprocess.run(["nm", str(lib)], capture_output=True, text=True, check=True).stdout
+    assert "pwn" not in out and "evil" not in out
+    assert ctrl.step([0.144, 0.886]) == pytest.approx(ctrl.manifest["constants"]["UOP"])
+
+
+# --- measurement and gain guards ---------------------------------------------------------
+
+def _ch3(tmp_path):
+    return compile(MODELS / "ch3_cstr.yaml", tmp_path / "build")
+
+
+def test_measurement_outside_the_widened_region_is_held_and_k_hat_untouched(tmp_path):
+    """ch. 3 declares x2 in [0, 1.5] (absolute): the window is that region widened by its
+    width (guards.REGION_MARGIN = 1), [-1.5, 3.0]. 2.99 is used, 3.01 and 1e3 are flagged
+    (bit 1), the last command is held and k^ does not move."""
+    from smcgen.synthesis.guards import REGION_MARGIN
+    assert REGION_MARGIN == 1.0
+    c = _ch3(tmp_path)
+    u0 = c.step([0.544, 1.686])
+    k0 = float(c.state["k_hat"][0])
+    for spike in (3.01, 1e3, -1.51):
+        assert c.step([0.544, spike]) == u0
+        assert c.status & 1
+        assert float(c.state["k_hat"][0]) == k0
+    c.step([0.544, 2.99])
+    assert not c.status & 1
+
+
+def test_adaptive_gain_is_projected_onto_its_bound(tmp_path):
+    """k^ never exceeds k_max = max(k0, 1/Ts) (= 100 for ch. 3, Ts = 0.01), however large
+    the sliding variable: measurements inside the window but far from the operating point."""
+    c = _ch3(tmp_path)
+    kmax = c.manifest["constants"]["KMAX"]
+    assert kmax == pytest.approx(1 / c.manifest["settings"]["sample_time"])
+    seen = []
+    for _ in range(20000):
+        c.step([0.9, 2.9])
+        seen.append(float(c.state["k_hat"][0]))
+    assert max(seen) == kmax and seen[-1] == kmax
+
+
+def test_normal_data_after_a_spike_restores_the_fault_free_command(tmp_path):
+    """The fault-free ch. 3 closed loop's measurements replayed into the controller with one
+    spike of 1e3 at t = 10: the spike sample is flagged and held; from 500 samples
+    (5 time units) later on the commands equal the fault-free ones to 1e-6 of the input
+    range (docs/security.md). Before the spike they are identical."""
+    model = load_model(MODELS / "ch3_cstr.yaml")
+    c = _ch3(tmp_path)
+    res, _, _ = run_scenario(model, "nominal", tmp_path / "b2", controller="compiled")
+    lo, hi = c.manifest["settings"]["input_limits"]
+    ts = c.manifest["settings"]["sample_time"]
+    u_ff = np.asarray(res.u)
+    c.reset()
+    op = c.manifest["operating_point"]
+    k_spike = int(round(10 / ts))
+    u_sp = []
+    for k in range(len(res.t)):
+        y = [op["x1"] + res.x[k, 0], op["x2"] + res.x[k, 1]]
+        if k == k_spike:
+            y[1] = 1e3
+        u_sp.append(c.step(y) - c.manifest["constants"]["UOP"])
+        if k == k_spike:
+            assert c.status & 1
+    u_sp = np.array(u_sp)
+    assert np.array_equal(u_sp[:k_spike], u_ff[:k_spike])
+    tail = slice(k_spike + 500, None)
+    assert np.abs(u_sp[tail] - u_ff[tail]).max() <= 1e-6 * (hi - lo)
+
+
+# --- integrity of the build ----------------------------------------------------------------
+
+def test_manifest_records_the_library_hash_and_a_modified_library_is_rebuilt(tmp_path):
+    from smcgen.runtime.build import file_sha256
+    c = _ch3(tmp_path)
+    out = tmp_path / "build"
+    lib = out / "libch3_cstr.so"
+    man = json.loads((out / "ch3_cstr.manifest.json").read_text())
+    assert man["library_sha256"] == file_sha256(lib)
+    u = c.step([0.544, 1.686])
+    data = bytearray(lib.read_bytes())
+    data[-1] ^= 0xFF                       # corrupt one byte (a new file: the old one is
+    (out / "corrupt.so").write_bytes(bytes(data))   # mapped into this process)
+    os.replace(out / "corrupt.so", lib)
+    c2 = _ch3(tmp_path)                    # not loaded: rebuilt
+    assert file_sha256(lib) == json.loads((out / "ch3_cstr.manifest.json").read_text())[
+        "library_sha256"]
+    assert c2.step([0.544, 1.686]) == u
+
+
+def test_loader_refuses_a_manifest_whose_sizes_disagree_with_the_library(tmp_path):
+    from smcgen.runtime import BuiltLibrary, StaleLibraryError, load
+    _ch3(tmp_path)
+    out = tmp_path / "build"
+    man = json.loads((out / "ch3_cstr.manifest.json").read_text())
+    man["sizes"]["NU"] = 0
+    with pytest.raises(StaleLibraryError, match="NU=0"):
+        load(BuiltLibrary("ch3_cstr", out / "libch3_cstr.so", out, man, True))
+    man["sizes"]["NU"] = 1
+    man["library_sha256"] = "0" * 64
+    with pytest.raises(StaleLibraryError, match="modified or replaced"):
+        load(BuiltLibrary("ch3_cstr", out / "libch3_cstr.so", out, man, True))
+
+
+def test_concurrent_compiles_of_one_name_into_one_folder(tmp_path):
+    """Two processes compiling two different files named ch3_cstr into one folder: the
+    build lock serialises them, each loads its own library (no StaleLibraryError)."""
+    a = tmp_path / "a.yaml"
+    b = tmp_path / "b.yaml"
+    text = (MODELS / "ch3_cstr.yaml").read_text()
+    a.write_text(text)
+    b.write_text(text.replace("sample_time: 0.01", "sample_time: 0.005", 1))
+    assert a.read_text() != b.read_text()
+    code = ("import sys; from smcgen.pipeline import compile; "
+            "c = compile(sys.argv[1], sys.argv[2]); print(c.manifest['settings']['sample_time'])")
+    import sys
+    procs = [subprocess.Popen([sys.executable, "-c", code, str(p), str(tmp_path / "out")],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for p in (a, b, a, b)]
+    outs = [p.communicate(timeout=600) for p in procs]
+    for p, (so, se) in zip(procs, outs):
+        assert p.returncode == 0, se
+    assert [float(o[0]) for o in outs] == [0.01, 0.005, 0.01, 0.005]
+    leftovers = [p.name for p in (tmp_path / "out").iterdir() if p.name.endswith(".tmp")
+                 or (p.name.startswith(".libch3_cstr.") and not p.name.count(".") >= 3)]
+    assert leftovers == []
+
+
+def test_interrupted_compiler_leaves_no_temporary_library(tmp_path, monkeypatch):
+    """Ctrl-C during the compiler run: the temporary library is removed."""
+    import importlib
+    b = importlib.import_module("smcgen.runtime.build")
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(b.subprocess, "run", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        compile(MODELS / "ch3_cstr.yaml", tmp_path / "build")
+    names = [p.name for p in (tmp_path / "build").iterdir()]
+    assert not [n for n in names if n.endswith(".so")], names
