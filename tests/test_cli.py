@@ -162,3 +162,15 @@ def test_an_output_folder_that_is_a_file_is_a_usage_error(args, tmp_path, capsys
     code, out, err = _run(capsys, cmd, str(MODELS / "ch3_cstr.yaml"), *opts, str(f))
     assert code == 2 and "is a file; give a folder" in err and "Traceback" not in err
     assert f.read_text() == "keep me"
+
+
+def test_ctrl_c_exits_130_with_one_line(monkeypatch, capsys):
+    import smcgen.pipeline
+
+    def interrupted(*args, **kw):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(smcgen.pipeline, "analyze", interrupted)
+    code, out, err = _run(capsys, "analyze", str(MODELS / "ch3_cstr.yaml"))
+    assert code == 130 and out == "" and err == "smcgen: interrupted\n"
+    code, out, err = _run(capsys, "--debug", "analyze", str(MODELS / "ch3_cstr.yaml"))
+    assert code == 130 and "Traceback" in err and err.endswith("smcgen: interrupted\n")

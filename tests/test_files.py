@@ -330,3 +330,33 @@ def test_simulate_end_to_end_with_awkward_names(tmp_path, capsys):
     assert code == 0, capsys.readouterr().err
     names = sorted(q.name for q in (tmp_path / "r").iterdir() if q.is_file())
     assert len(names) == 4 and all(len(n.encode()) <= 100 for n in names)
+
+
+def test_ctrl_c_of_a_running_command(tmp_path):
+    """A real SIGINT to a running `smcgen montecarlo`: one line, status 130, no report and
+    no temporary file anywhere under the output folder (the C build's included)."""
+    import subprocess
+    import sys
+    import time
+    out = tmp_path / "mc"
+    proc = subprocess.Popen([sys.executable, "-m", "smcgen.cli", "montecarlo",
+                             str(MODELS / "ex2_1_fopdt.yaml"), "--samples", "10000000",
+                             "--no-progress", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not (out / "build").exists():           # main() is running
+            assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
+            time.sleep(0.02)
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 130, stderr
+    assert stderr == "smcgen: interrupted\n" and stdout == ""
+    assert not (out / "montecarlo.json").exists()
+    # hidden files but the build's lock files (kept on purpose) are temporaries
+    assert [p for p in out.rglob(".*") if p.suffix != ".lock"] == []
