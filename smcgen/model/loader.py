@@ -26,9 +26,10 @@ from smcgen.ir import (
     freeze,
 )
 from smcgen.model.expr import FUNCTIONS
-from smcgen.model.schema import validate_structure
+from smcgen.model.schema import validate_scenario_controllers, validate_structure
 from smcgen.model.sections import (
     Context,
+    check_baselines,
     check_references,
     parse_transfer_function,
     resolve_scenarios,
@@ -68,6 +69,30 @@ def _largest_term(expr: sp.Expr, point: dict) -> float:
     terms = sp.Add.make_args(sp.expand(expr))
     vals = [abs(to_float(t.xreplace(point))) for t in terms]
     return max(vals) if vals else 0.0
+
+
+_NOT_REAL = (sp.I, sp.zoo, sp.nan, sp.oo)
+
+
+def _finite_at(ctx: Context, path, exprs, point: dict, what: str, nominal=None) -> None:
+    """Raise a located error unless every expression is a finite real number at ``point``
+    and, with the ``nominal`` parameter values alone, has no complex or infinite constant.
+
+    A formula that is complex or singular at the operating point (``log`` of a negative
+    constant, ``1/(x - x_op)``) would otherwise fail deep in the analysis or the plant.
+    """
+    for e in exprs:
+        e = sp.sympify(e)
+        if nominal is not None and e.xreplace(nominal).has(*_NOT_REAL):
+            raise ctx.error(path, f"{what} has a complex or infinite constant with the "
+                                  "nominal parameters (log or sqrt of a negative number, a "
+                                  "division by zero); check the formula and the parameters")
+        try:
+            to_float(e.xreplace(point))
+        except (ValueError, TypeError, ZeroDivisionError):
+            raise ctx.error(path, f"{what} is not a finite real number at the operating "
+                                  "point (complex or singular there); check the formula, the "
+                                  "parameters and the operating values") from None
 
 
 def _check_names(ctx: Context, data: dict) -> None:
@@ -148,6 +173,7 @@ def _state_space(ctx: Context, data: dict, params: dict, psyms: dict, uncertain:
         except (ValueError, TypeError, ZeroDivisionError):
             raise ctx.error(path, f"d{s}/dt is not finite at the operating point; check the "
                                   "formula and the operating values") from None
+        _finite_at(ctx, path, (fa, ga), point, f"d{s}/dt", nominal)
         scale = _largest_term(fa, point)
         rr = abs(rv) / scale if scale > 0 else 0.0
         if rr > tol:
@@ -175,6 +201,8 @@ def _state_space(ctx: Context, data: dict, params: dict, psyms: dict, uncertain:
             D = ctx.expr(("uncertainty", s), names)
             a, b = _split_affine(ctx, ("uncertainty", s), D, u, nominal, boxes,
                                  absolute)
+            _finite_at(ctx, ("uncertainty", s), (a, b), {**zero, **nominal},
+                       f"the uncertainty of d{s}/dt", nominal)
         else:
             a, b = sp.Integer(0), sp.Integer(0)
         df.append(a)
@@ -185,6 +213,7 @@ def _state_space(ctx: Context, data: dict, params: dict, psyms: dict, uncertain:
         raise ctx.error(("output",), f"the output depends on the input '{uname}'; it must "
                                      "be a function of the states only")
     H_op = H.xreplace({**zero, **nominal})
+    _finite_at(ctx, ("output",), (H_op, H), {**zero, **nominal}, "the output", nominal)
     h = H - H_op
     if not any(h.has(xs) for xs in x):
         raise ctx.error(("output",), "the output does not depend on any state; name a state "
@@ -208,6 +237,7 @@ def _state_space(ctx: Context, data: dict, params: dict, psyms: dict, uncertain:
 
 def _load(doc: Document, digest: str) -> ProcessModel:
     validate_structure(doc)
+    validate_scenario_controllers(doc)
     ctx = Context(doc)
     data = doc.data
     kinds = [k for k in ("dynamics", "transfer_function", "transfer_matrix") if k in data]
@@ -306,6 +336,7 @@ def _load(doc: Document, digest: str) -> ProcessModel:
     if "design_model" in data:
         design = parse_transfer_function(ctx, ("design_model", "transfer_function"), params)
     check_references(ctx, data, states, params, uncertain)
+    check_baselines(ctx, data)
     scenarios = resolve_scenarios(ctx, data, const_names)
     controller = data.get("controller")
     obs = (controller or {}).get("observer")

@@ -9,12 +9,21 @@ equilibrium) is checked later by the loader.
 """
 from __future__ import annotations
 
+import math
+import re
+import sys
+
 import jsonschema
 
 from smcgen.errors import ModelError
 from smcgen.model.yamlsafe import Document, format_path
 
-__all__ = ["MODEL_SCHEMA", "SCHEMES", "validate_structure"]
+__all__ = ["MODEL_SCHEMA", "SCHEMES", "CONTROLLER", "validate_structure",
+           "validate_scenario_controllers", "number_problem"]
+
+#: Most disturbances of one scenario (the compiled runner's fixed tables, equal to
+#: ``smcgen.codegen.plant.MAX_DISTURBANCES``; a test keeps the two equal).
+MAX_DISTURBANCES = 16
 
 NAME = r"^[A-Za-z][A-Za-z0-9_]*$"
 MODEL_NAME = r"^[a-z][a-z0-9_]*$"
@@ -27,6 +36,9 @@ _numexpr = {"type": ["number", "string"]}
 _expr = {"type": ["number", "string"]}
 _pair = {"type": "array", "items": _numexpr, "minItems": 2, "maxItems": 2}
 _numpair = {"type": "array", "items": _num, "minItems": 2, "maxItems": 2}
+#: A pole or zero placed by the user: in the open left half-plane (a stable observer,
+#: a minimum-phase auxiliary output).
+_stable = {"type": "number", "exclusiveMaximum": 0}
 
 
 def _map(values: dict, min_props: int = 0) -> dict:
@@ -61,12 +73,13 @@ _bounds = {"oneOf": [{"const": "auto"},
 _predictor = {"oneOf": [{"type": "null"}, _obj({"delay": _nonneg})]}
 _observer = {"oneOf": [{"type": "null"}, _obj({
     "measured": {"type": "string", "pattern": NAME},
-    "poles": {"type": "array", "items": _num, "minItems": 1},
+    "poles": {"type": "array", "items": _stable, "minItems": 1},
     "switching_gain": _pos, "boundary_layer": _pos,
     "initial": _map(_numexpr)}, ("poles", "switching_gain", "boundary_layer"))]}
-_gain = _obj({"k0": _nonneg, "gamma": _pos})
-_seom = _obj({"zeros": {"oneOf": [{"const": "auto"}, {"type": "array", "items": _num}]},
-              "shift": {"type": "array", "items": _nonneg},
+_gain = _obj({"k0": _nonneg, "gamma": _pos, "k_max": _pos})
+_seom = _obj({"zeros": {"oneOf": [{"const": "auto"},
+                                   {"type": "array", "items": _stable, "minItems": 1}]},
+              "shift": {"type": "array", "items": _nonneg, "minItems": 1},
               "lambda_s": _nonneg, "samples": {"type": "integer", "minimum": 1},
               "max_iterations": {"type": "integer", "minimum": 1}})
 _nfc = _obj({"terms": {"type": "integer", "minimum": 2, "maximum": 15}, "alpha": _numpair,
@@ -75,7 +88,7 @@ _nfc = _obj({"terms": {"type": "integer", "minimum": 2, "maximum": 15}, "alpha":
 _estimator = _obj({"q": {"type": "integer", "minimum": 1, "maximum": 20},
                    "hidden": {"type": "integer", "minimum": 1, "maximum": 100},
                    "eta": _nonneg, "momentum": _nonneg, "init": _nonneg,
-                   "seed": {"type": "integer"}})
+                   "seed": {"type": "integer", "minimum": 0}})
 _delta = {"oneOf": [_nonneg, {"type": "array", "items": _nonneg, "minItems": 1}]}
 
 _COMMON = {"scheme": {"type": "string"}, "sample_time": _pos}
@@ -123,14 +136,15 @@ SCENARIO = _obj({
                              "transfer_matrix_scale": _obj({"K": _pos, "tau": _pos,
                                                             "theta": _pos})},
               "additionalProperties": _plant_value},
-    "disturbances": {"type": "array", "items": {"oneOf": [
+    # at most MAX_DISTURBANCES of smcgen.codegen.plant: the compiled runner's tables
+    "disturbances": {"type": "array", "maxItems": MAX_DISTURBANCES, "items": {"oneOf": [
         _obj({"state": {"type": "string", "pattern": NAME}, "value": _num, "from": _nonneg},
              ("state", "value")),
         _obj({"transfer_functions": {"type": "array", "items": TRANSFER_FUNCTION},
               "value": _num, "from": _nonneg}, ("transfer_functions",)),
     ]}},
     "measurement": _obj({"offset": _num, "from": _nonneg, "noise_std": _nonneg,
-                         "seed": {"type": "integer"}}),
+                         "seed": {"type": "integer", "minimum": 0}}),
     "hold_operating_point": {"type": "boolean"},
     "controller": {"type": "object"},
     "compare": {"type": "array", "items": {"type": "string", "pattern": NAME}},
@@ -251,6 +265,12 @@ def _message(err: jsonschema.ValidationError) -> tuple[str, tuple, bool]:
     if v in ("minimum", "exclusiveMinimum"):
         op = ">=" if v == "minimum" else ">"
         return f"must be {op} {err.validator_value}, found {_describe(inst)}", path, False
+    if v in ("maximum", "exclusiveMaximum"):
+        op = "<=" if v == "maximum" else "<"
+        why = (" (a pole or zero in the open left half-plane)"
+               if v == "exclusiveMaximum" and err.validator_value == 0 else "")
+        return (f"must be {op} {err.validator_value}{why}, found {_describe(inst)}", path,
+                False)
     if v == "maxLength":
         return f"is longer than {err.validator_value} characters", path, False
     if v == "oneOf":
@@ -271,6 +291,91 @@ def _best(errors: list) -> jsonschema.ValidationError:
     return err
 
 
+_MIN_NORMAL = sys.float_info.min
+_NONZERO_MANTISSA = re.compile(r"^[-+]?[0-9.]*[1-9]")
+
+
+def number_problem(value, raw: str | None = None) -> str | None:
+    """What is wrong with a number of a model file, or None if it is usable.
+
+    NaN and infinities are refused (a NaN tolerance turns a check off, an infinite
+    gain reaches the C code), as are literals beyond the double range, subnormal
+    numbers (below 2.2e-308 they have lost precision: no physical setting is that
+    small in any unit) and literals that underflow to zero (docs/decisions.md).
+
+    Examples
+    --------
+    >>> number_problem(float("nan"), ".nan")
+    '.nan is not a finite number; write a number'
+    >>> number_problem(5e-320) is not None, number_problem(1e-300)
+    (True, None)
+    """
+    text = raw if raw is not None else repr(value)
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, int):
+        if abs(value) > sys.float_info.max:
+            return (f"{text[:20]}... is beyond the double range (about ±1.8e308); write a "
+                    "smaller number")
+        return None
+    if not isinstance(value, float):
+        return None
+    if math.isnan(value) or (math.isinf(value) and text.lstrip("+-").lower() == ".inf"):
+        return f"{text} is not a finite number; write a number"
+    if math.isinf(value):
+        return f"{text} is beyond the double range (about ±1.8e308); write a smaller number"
+    if value == 0.0 and raw is not None and _NONZERO_MANTISSA.match(raw.split("e")[0]
+                                                                    .split("E")[0]):
+        return (f"{text} underflows to 0 in double precision; write 0 or a number of at "
+                "least 2.2e-308 in magnitude")
+    if 0.0 < abs(value) < _MIN_NORMAL:
+        return (f"{text} is a subnormal number (below 2.2e-308 in magnitude); write 0 or a "
+                "larger number")
+    return None
+
+
+def _number_errors(doc: Document) -> list:
+    """(loc, message, path) of every unusable number of the document, in file order."""
+    out = []
+
+    def walk(node, path):
+        if isinstance(node, dict):
+            for k, v in node.items():
+                walk(v, path + (k,))
+        elif isinstance(node, list):
+            for i, v in enumerate(node):
+                walk(v, path + (i,))
+        else:
+            problem = number_problem(node, doc.raw(path))
+            if problem:
+                out.append((doc.loc(path), problem, path))
+
+    walk(doc.data, ())
+    return out
+
+
+def _located(doc: Document, errors, prefix: tuple = (), own: tuple | None = None) -> list:
+    """Candidates (line, prio, col, message, path, loc) for validator errors.
+
+    ``prefix`` places the validated instance in the document; an error whose path is not
+    written under ``own`` (a merged value the document does not hold there) is located at
+    its nearest ancestor that is.
+    """
+    out = []
+    for err in errors:
+        best = _best([err])
+        msg, path, at_key = _message(best)
+        full = prefix + tuple(path)
+        loc = doc.key_loc(full) if at_key else doc.loc(full)
+        if own is not None and full not in doc._info:
+            msg += ("; the value comes from the model's controller section, merged with "
+                    "this scenario's overrides")
+        # file order; on the same line an unknown key is the likelier cause than a missing one
+        prio = 0 if best.validator == "additionalProperties" else 1
+        out.append((loc.line, prio, loc.col, msg, full, loc))
+    return out
+
+
 def validate_structure(doc: Document) -> None:
     """Raise :class:`ModelError` for the first structural problem of ``doc``.
 
@@ -285,16 +390,51 @@ def validate_structure(doc: Document) -> None:
     m.yaml:4:1: typo: unknown key 'typo'; allowed keys: baselines, controller, ...
     """
     validator = jsonschema.Draft202012Validator(MODEL_SCHEMA)
-    errors = list(validator.iter_errors(doc.data))
-    if not errors:
+    candidates = _located(doc, validator.iter_errors(doc.data))
+    candidates += [(loc.line, 1, loc.col, msg, path, loc) for loc, msg, path in
+                   _number_errors(doc)]
+    if not candidates:
         return
-    candidates = []
-    for err in errors:
-        best = _best([err])
-        msg, path, at_key = _message(best)
-        loc = doc.key_loc(path) if at_key else doc.loc(path)
-        # file order; on the same line an unknown key is the likelier cause than a missing one
-        prio = 0 if best.validator == "additionalProperties" else 1
-        candidates.append((loc.line, prio, loc.col, msg, path, loc))
     _, _, _, msg, path, loc = min(candidates, key=lambda c: c[:3])
     raise ModelError(msg, loc, format_path(path))
+
+
+def validate_scenario_controllers(doc: Document) -> None:
+    """Validate each scenario's ``controller:`` overrides as the controller section itself.
+
+    The model's section merged with the overrides (as synthesis merges them, model-format
+    §4) must satisfy :data:`CONTROLLER` for its scheme; a ``null`` override is checked in
+    place, so it is allowed only where the schema allows null (``predictor: null``,
+    ``observer: null``) and an unknown key is an error even when null. Errors point at the
+    override. Call after :func:`validate_structure`.
+
+    Examples
+    --------
+    >>> from smcgen.model.yamlsafe import read_yaml
+    >>> doc = read_yaml(b"controller: {scheme: fopdt_smc, beta: 0.4}\\n"
+    ...                 b"scenarios:\\n  s: {horizon: 1, controller: {beta: -1}}\\n", "m.yaml")
+    >>> try:
+    ...     validate_scenario_controllers(doc)
+    ... except ModelError as e:
+    ...     print(e)
+    m.yaml:3:38: scenarios.s.controller.beta: must be > 0, found -1
+    """
+    from smcgen.synthesis.settings import merge_settings
+    validator = jsonschema.Draft202012Validator(CONTROLLER)
+    base = doc.data.get("controller")
+    candidates = []
+    for name, sc in (doc.data.get("scenarios") or {}).items():
+        if not isinstance(sc, dict) or not isinstance(sc.get("controller"), dict):
+            continue
+        prefix = ("scenarios", name, "controller")
+        if base is None:
+            loc = doc.key_loc(prefix)
+            candidates.append((loc.line, 1, loc.col, "the model has no controller section "
+                               "to override; add 'controller:' at the top level or remove "
+                               "this override", prefix, loc))
+            continue
+        merged = merge_settings(base, sc["controller"], keep_null=True)
+        candidates += _located(doc, validator.iter_errors(merged), prefix, own=prefix)
+    if candidates:
+        _, _, _, msg, path, loc = min(candidates, key=lambda c: c[:3])
+        raise ModelError(msg, loc, format_path(path))

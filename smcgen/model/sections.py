@@ -17,7 +17,12 @@ from smcgen.model.yamlsafe import Document, format_path
 from smcgen.symbolic import to_float
 
 __all__ = ["Context", "parse_transfer_function", "transfer_function_from_spec",
-           "check_references", "resolve_scenarios"]
+           "check_references", "check_baselines", "resolve_scenarios",
+           "MAX_SCENARIO_SAMPLES"]
+
+#: Most controller samples one scenario may take (horizon / sample_time); the shipped
+#: scenarios take at most 20 000, and 10^7 samples already hold ~1 GB of results.
+MAX_SCENARIO_SAMPLES = 10_000_000
 
 
 class Context:
@@ -140,12 +145,180 @@ def check_references(ctx: Context, data: dict, states: list, params: dict, uncer
                                 f"'{d['state']}' is not a state")
 
 
+def _tf_floats(tf: TransferFunction) -> dict:
+    """A validated transfer function as the plain mapping of numbers it was read from."""
+    if tf.form is TFForm.RATIONAL:
+        return {"num": list(tf.num), "den": list(tf.den), "theta": tf.theta}
+    return dict(tf.params)
+
+
+def _sample_time(data: dict, sc: dict):
+    """The sample time a scenario runs with: its override's, else the controller's."""
+    over = sc.get("controller") or {}
+    return over.get("sample_time", (data.get("controller") or {}).get("sample_time"))
+
+
+def _check_timing(ctx: Context, data: dict, name: str, sc: dict) -> None:
+    """The scenario's horizon against the sample time it runs with (its override's, else
+    the controller section's): at least one sample, at most MAX_SCENARIO_SAMPLES."""
+    base = ("scenarios", name)
+    over = sc.get("controller") or {}
+    ts = _sample_time(data, sc)
+    if ts is None:
+        return
+    where = ("controller", "sample_time") if "sample_time" not in over \
+        else base + ("controller", "sample_time")
+    horizon = sc["horizon"]
+    if horizon < ts:
+        raise ctx.error(base + ("horizon",), f"horizon {horizon:g} is shorter than one "
+                        f"sample (sample_time {ts:g}, {format_path(where)}); make the "
+                        "horizon at least one sample time")
+    if horizon / ts > MAX_SCENARIO_SAMPLES:
+        raise ctx.error(base + ("horizon",), f"horizon {horizon:g} is {horizon / ts:.3g} "
+                        f"samples of {ts:g}, more than {MAX_SCENARIO_SAMPLES:.0e}; shorten "
+                        "the horizon or lengthen the sample time")
+
+
+def _check_process_kind(ctx: Context, data: dict, name: str, sc: dict) -> None:
+    """Scenario entries that only one kind of process can use."""
+    base = ("scenarios", name)
+    matrix = "transfer_matrix" in data
+    siso_tf = "transfer_function" in data
+    n_out = len(data["transfer_matrix"]) if matrix else 1
+    plant = sc.get("plant") or {}
+    if "transfer_function" in plant and not siso_tf:
+        raise ctx.error(base + ("plant", "transfer_function"), "a plant transfer_function "
+                        "replaces the model's own, so it needs a model with a "
+                        "transfer_function; remove it", at_key=True)
+    if "transfer_matrix_scale" in plant and not matrix:
+        raise ctx.error(base + ("plant", "transfer_matrix_scale"), "transfer_matrix_scale "
+                        "needs a model with a transfer_matrix; remove it", at_key=True)
+    for i, d in enumerate(sc.get("disturbances") or []):
+        path = base + ("disturbances", i)
+        if "state" in d and "dynamics" not in data:
+            raise ctx.error(path, "a state disturbance needs a state-space model; for a "
+                            "transfer matrix give transfer_functions (one per output)")
+        if "transfer_functions" in d:
+            if not matrix:
+                raise ctx.error(path, "input-disturbance transfer_functions need a model "
+                                "with a transfer_matrix; remove them")
+            tfs = d["transfer_functions"]
+            if len(tfs) != n_out:
+                raise ctx.error(path + ("transfer_functions",), f"{len(tfs)} transfer "
+                                f"function(s) for {n_out} outputs; give one per output")
+            for j, t in enumerate(tfs):
+                if set(t) != {"K", "tau", "theta"}:
+                    raise ctx.error(path + ("transfer_functions", j), "a disturbance "
+                                    "transfer function is a FOPDT {K, tau, theta}")
+    value = sc.get("setpoint", {}).get("value") if isinstance(sc.get("setpoint"), dict) \
+        else None
+    if isinstance(value, list) and (not matrix or len(value) != n_out):
+        raise ctx.error(base + ("setpoint", "value"), f"{len(value)} setpoint(s) for "
+                        f"{n_out} output(s); give "
+                        + ("one number" if n_out == 1 else f"a list of {n_out}"))
+
+
+def _check_compare(ctx: Context, data: dict, name: str, sc: dict, params: dict) -> None:
+    """Baselines a scenario compares against: known names that this process can run."""
+    from smcgen.synthesis.baselines.names import BASELINES, MATRIX_BASELINES
+    matrix = "transfer_matrix" in data
+    names = MATRIX_BASELINES if matrix else BASELINES
+    for i, b in enumerate(sc.get("compare") or []):
+        path = ("scenarios", name, "compare", i)
+        if b not in names:
+            kind = "a transfer matrix" if matrix else "this process"
+            raise ctx.error(path, f"'{b}' is not a baseline for {kind}; available: "
+                            f"{', '.join(names)}")
+        if b == "pidsmc" and "dynamics" not in data:
+            raise ctx.error(path, "pidsmc needs a state-space model (it compensates the "
+                            "nonlinearity through the normal form); remove it")
+        if b in ("camacho_2000", "camacho_2003", "pi_blt", "roh_oh_1999") and not matrix \
+                and "transfer_function" not in data and "design_model" not in data:
+            raise ctx.error(path, f"{b} is designed on a transfer function; add a "
+                            "design_model or remove it")
+        if b in ("camacho_2000", "camacho_2003", "pi_blt", "camacho_rojas_2000"):
+            _check_fopdt_delay(ctx, data, path, b, params)
+
+
+def _check_fopdt_delay(ctx: Context, data: dict, path, baseline: str, params: dict) -> None:
+    """Camacho's tuning divides by the dead time and a FOPDT without one has no ultimate
+    gain (BLT): the FOPDT these baselines are designed on needs θ > 0."""
+    spec_paths = []
+    if "transfer_matrix" in data:
+        spec_paths = [("transfer_matrix", i, i) for i in range(len(data["transfer_matrix"]))]
+    elif "design_model" in data:
+        spec_paths = [("design_model", "transfer_function")]
+    elif "transfer_function" in data:
+        spec_paths = [("transfer_function",)]
+    for sp_path in spec_paths:
+        spec = ctx._get(sp_path)
+        if set(spec) != {"K", "tau", "theta"}:
+            continue            # fitted by two points: the fit has a positive dead time
+        theta = to_float(ctx.const(sp_path + ("theta",), params, "theta"))
+        ts = _sample_time(data, ctx._get(path[:2]))
+        if ts and theta / ts > MAX_SCENARIO_SAMPLES:
+            raise ctx.error(path, f"{baseline} keeps a delay line of theta / sample_time = "
+                            f"{theta / ts:.3g} samples ({format_path(sp_path)}.theta = "
+                            f"{theta:g}), more than {MAX_SCENARIO_SAMPLES:.0e}; check the "
+                            "dead time or remove the baseline")
+        if theta == 0:
+            why = ("its tuning divides by the dead time" if baseline.startswith("camacho")
+                   else "a FOPDT without dead time has no ultimate gain")
+            raise ctx.error(path, f"{baseline} needs a dead time θ > 0 ({why}), and "
+                            f"{format_path(sp_path)} has theta = 0; remove {baseline} from "
+                            "compare or give the process its dead time")
+
+
+def check_baselines(ctx: Context, data: dict) -> None:
+    """Settings of the ``baselines:`` section against the process: one entry per loop of a
+    transfer matrix, and PI settings that define an integral time τ_I = Kc/ki > 0."""
+    cfg = data.get("baselines") or {}
+    n = len(data["transfer_matrix"]) if "transfer_matrix" in data else None
+    for name, keys in (("pi_sequential", ("kc", "ki")),
+                       ("camacho_rojas_2000", ("lambda1", "lambda0"))):
+        if name not in cfg:
+            continue
+        if n is None:
+            raise ctx.error(("baselines", name), f"{name} is a baseline of a transfer "
+                            "matrix; remove it", at_key=True)
+        for k in keys:
+            values = cfg[name].get(k)
+            if values is not None and len(values) != n:
+                raise ctx.error(("baselines", name, k), f"{len(values)} value(s) for {n} "
+                                f"loops; give one per loop")
+    pi = cfg.get("pi_sequential")
+    if pi:
+        for i, (kc, ki) in enumerate(zip(pi["kc"], pi["ki"])):
+            if ki == 0 or kc / ki <= 0:
+                raise ctx.error(("baselines", "pi_sequential", "ki", i),
+                                f"ki = {ki:g} with kc = {kc:g} gives no integral time "
+                                "tau_I = kc/ki > 0; give ki with the sign of kc, non-zero")
+
+
 def resolve_scenarios(ctx: Context, data: dict, const_names: dict) -> dict:
-    """Scenario sections with constant expressions (initial values, plant values) as floats."""
+    """Scenario sections with constant expressions (initial values, plant values) as floats.
+
+    Also checks what the schema cannot: the horizon against the sample time, the entries
+    that only one kind of process uses, and the baselines of ``compare:``.
+    """
     out = {}
+    params = {k: v for k, v in const_names.items() if not k.endswith("_op")}
     for name, sc in (data.get("scenarios") or {}).items():
+        _check_timing(ctx, data, name, sc)
+        _check_process_kind(ctx, data, name, sc)
+        _check_compare(ctx, data, name, sc, params)
         sc = dict(sc)
         base = ("scenarios", name)
+        if "disturbances" in sc:
+            dist = []
+            for i, d in enumerate(sc["disturbances"]):
+                if "transfer_functions" in d:
+                    path = base + ("disturbances", i, "transfer_functions")
+                    d = {**d, "transfer_functions": [
+                        _tf_floats(parse_transfer_function(ctx, path + (j,), params))
+                        for j in range(len(d["transfer_functions"]))]}
+                dist.append(d)
+            sc["disturbances"] = dist
         if "initial" in sc:
             sc["initial"] = {k: to_float(ctx.const(base + ("initial", k), const_names,
                                                    f"initial value of {k}"))
@@ -161,7 +334,10 @@ def resolve_scenarios(ctx: Context, data: dict, const_names: dict) -> dict:
         if "plant" in sc:
             plant = {}
             for k, v in sc["plant"].items():
-                if isinstance(v, Mapping) or k in ("transfer_function", "transfer_matrix_scale"):
+                if k == "transfer_function":
+                    plant[k] = _tf_floats(parse_transfer_function(
+                        ctx, base + ("plant", k), params))
+                elif isinstance(v, Mapping) or k == "transfer_matrix_scale":
                     plant[k] = v
                 else:
                     plant[k] = to_float(ctx.const(base + ("plant", k), const_names, k))

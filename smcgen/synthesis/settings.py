@@ -36,21 +36,27 @@ NFC_DEFAULTS = {
 REPLACED_WHOLE = ("sliding",)
 
 
-def merge_settings(base: Mapping | None, overrides: Mapping | None) -> dict:
+def merge_settings(base: Mapping | None, overrides: Mapping | None,
+                   keep_null: bool = False) -> dict:
     """Deep-merge ``overrides`` into ``base``; a None value deletes the key.
+
+    With ``keep_null`` a None value stays in place instead: the model loader validates
+    that merge, so a null is accepted only where the controller schema allows one.
 
     Examples
     --------
     >>> merge_settings({"a": 1, "p": {"delay": 0.5}, "g": {"k0": 1}},
     ...                {"p": None, "g": {"gamma": 2}})
     {'a': 1, 'g': {'k0': 1, 'gamma': 2}}
+    >>> merge_settings({"a": 1, "p": {"delay": 0.5}}, {"p": None}, keep_null=True)
+    {'a': 1, 'p': None}
     """
     out = copy.deepcopy(thaw(base) if base is not None else {})
     for k, v in (thaw(overrides) if overrides else {}).items():
-        if v is None:
+        if v is None and not keep_null:
             out.pop(k, None)
         elif isinstance(v, dict) and isinstance(out.get(k), dict) and k not in REPLACED_WHOLE:
-            out[k] = merge_settings(out[k], v)
+            out[k] = merge_settings(out[k], v, keep_null)
         else:
             out[k] = copy.deepcopy(v)
     return out

@@ -13,13 +13,12 @@ from __future__ import annotations
 
 from smcgen.errors import SynthesisError
 from smcgen.synthesis.baselines.camacho import CamachoSMC, two_point_fopdt
+from smcgen.synthesis.baselines.names import BASELINES, MATRIX_BASELINES
 from smcgen.synthesis.baselines.pi import PIController, blt_tuning
 from smcgen.synthesis.baselines.roh_oh import RohOhSMC
 
-__all__ = ["BASELINES", "make_baseline", "make_baselines", "make_matrix_baseline",
-           "fopdt_for_baselines"]
-
-BASELINES = ("camacho_2000", "camacho_2003", "pi_blt", "roh_oh_1999", "pidsmc")
+__all__ = ["BASELINES", "MATRIX_BASELINES", "make_baseline", "make_baselines",
+           "make_matrix_baseline", "fopdt_for_baselines"]
 
 
 def make_baselines(name: str, model, ts: float, limits, y_op: float, u_op: float) -> dict:
@@ -108,7 +107,7 @@ def make_matrix_baseline(name: str, model, ts: float, limits):
         return PIController(kc, [k / i for k, i in zip(kc, ki)], ts, limits)
     if name != "pi_blt":
         raise SynthesisError(f"baseline '{name}' is not available for transfer matrices "
-                             "(available: pi_blt, pi_sequential, camacho_rojas_2000)")
+                             f"(available: {', '.join(MATRIX_BASELINES)})")
     rows = [[(e.params["K"], e.params["tau"], e.theta) for e in row] for row in model.transfer]
     tun = blt_tuning(rows)
     return PIController(tun.Kc, tun.tau_i, ts, limits)

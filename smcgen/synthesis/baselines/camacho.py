@@ -21,8 +21,13 @@ import math
 
 import numpy as np
 
+from smcgen.errors import SynthesisError
+
 __all__ = ["CamachoSMC", "DecentralizedCamacho", "two_point_fopdt"]
 
+
+#: Longest internal-model delay line, in samples (a scenario has at most 10^7 samples).
+MAX_DELAY_LINE = 10_000_000
 
 #: The two points, 1 − e^{−1/3} ≈ 28.3 % and 1 − e^{−1} ≈ 63.2 %: exact for a FOPDT.
 _P1, _P2 = 1 - math.exp(-1 / 3), 1 - math.exp(-1)
@@ -49,6 +54,11 @@ class CamachoSMC:
 
     def __init__(self, K, tau, theta, ts, limits, y_op=0.0, u_op=0.0, internal_model=False,
                  lam1=None, lam0=None):
+        if not (theta > 0 and tau > 0 and K != 0):
+            # λ1 = (θ + τ)/(θτ) and K_D ∝ (τ/θ)^0.76 / |K|: the tuning needs all three
+            raise SynthesisError(f"the Camacho SMC needs a FOPDT with K != 0, tau > 0 and a "
+                                 f"dead time theta > 0; got K = {K:g}, tau = {tau:g}, "
+                                 f"theta = {theta:g}")
         self.K, self.tau, self.theta = float(K), float(tau), float(theta)
         self.ts, (self.lo, self.hi) = ts, limits
         self.y_op, self.u_op = y_op, u_op
@@ -58,6 +68,9 @@ class CamachoSMC:
         self.dlt = 0.68 + 0.12 * abs(K * self.KD) * self.lam1
         self.internal = internal_model
         self.phi = math.exp(-ts / tau)
+        if theta / ts > MAX_DELAY_LINE:
+            raise SynthesisError(f"the Camacho SMC's delay line would hold theta / ts = "
+                                 f"{theta / ts:.3g} samples, more than {MAX_DELAY_LINE:.0e}")
         self.steps = max(1, round(theta / ts))
         self.state = {"delta": 0.0, "k_hat": 0.0}
         self.reset()
