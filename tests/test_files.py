@@ -96,6 +96,23 @@ def test_a_failure_while_staging_leaves_every_target_as_it_was(tmp_path, monkeyp
     assert _temps(tmp_path) == []
 
 
+def test_a_failed_commit_removes_the_folders_it_made(tmp_path, monkeypatch):
+    def full(target, data):
+        raise OSError(28, "No space left on device", str(target))
+    monkeypatch.setattr(files, "_temp_beside", full)
+    st = Staged()
+    st.add(tmp_path / "reports" / "m" / "metrics.md", "x")
+    with pytest.raises(OSError):
+        st.commit()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_missing_folder_is_an_error_naming_it(tmp_path):
+    with pytest.raises(FileNotFoundError) as exc:
+        atomic_write_text(tmp_path / "nope" / "m.yaml", "x")
+    assert exc.value.filename == str(tmp_path / "nope") and not (tmp_path / "nope").exists()
+
+
 def test_a_folder_in_the_way_fails_before_any_rename(tmp_path):
     (tmp_path / "b").mkdir()
     st = Staged()
@@ -243,7 +260,7 @@ def test_ctrl_c_while_renaming_removes_the_temporaries(fake_simulate, tmp_path, 
     code = main(["simulate", str(fake_simulate), "--out", str(tmp_path / "r")])
     _, err = capsys.readouterr()
     assert code == 130 and err == "smcgen: interrupted\n"
-    assert _temps(tmp_path) == [] and list((tmp_path / "r").iterdir()) == []
+    assert _temps(tmp_path) == [] and not (tmp_path / "r").exists()
 
 
 def test_a_real_sigint_during_the_renames_finishes_the_report_first(fake_simulate, tmp_path,
@@ -307,6 +324,14 @@ def test_identify_out_and_plot_the_same_file_is_a_usage_error(tmp_path, capsys):
                  "--plot", str(tmp_path / "x")])
     assert code == 2 and "give two files" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_identify_into_a_missing_folder_exits_1_naming_it(tmp_path, capsys):
+    code = main(["identify", str(MODELS / "ex2_1_fopdt.yaml"), "--model", "fopdt",
+                 "--out", str(tmp_path / "nope" / "m.yaml")])
+    err = capsys.readouterr().err
+    assert code == 1 and f"cannot write or read {tmp_path / 'nope'}" in err
+    assert err.count("\n") == 1 and list(tmp_path.iterdir()) == []
 
 
 def test_identify_plot_title_from_a_file_name_with_dollars(tmp_path, capsys):

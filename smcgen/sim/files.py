@@ -102,8 +102,11 @@ def unique_filenames(texts: dict, suffix: str = "", limit: int = NAME_LIMIT) -> 
 def _temp_beside(target: Path, data: bytes) -> Path:
     """Write ``data`` to a new temporary file in ``target``'s folder (created with
     O_EXCL, so never through an existing link) and return its path."""
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name[:60]}.",
-                               suffix=TEMP_SUFFIX)
+    try:
+        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name[:60]}.",
+                                   suffix=TEMP_SUFFIX)
+    except OSError as exc:        # name the file the user asked for, not the temporary
+        raise type(exc)(exc.errno, exc.strerror, str(target)) from None
     try:
         os.fchmod(fd, _MODE)
         with os.fdopen(fd, "wb") as fh:
@@ -114,10 +117,24 @@ def _temp_beside(target: Path, data: bytes) -> Path:
     return Path(tmp)
 
 
+def _make_folder(folder: Path, made: list) -> None:
+    """``mkdir -p folder``, appending each folder it creates to ``made``."""
+    missing = []
+    while not folder.exists() and not folder.is_symlink() and folder != folder.parent:
+        missing.append(folder)
+        folder = folder.parent
+    for p in reversed(missing):
+        try:
+            p.mkdir()
+        except FileExistsError:   # made meanwhile by someone else: not ours to remove
+            continue
+        made.append(p)
+
+
 @contextlib.contextmanager
 def _sigint_deferred():
-    """Hold Ctrl-C while the renames of one report run, then raise it: an interrupt
-    lands before the first rename or after the last, never between two."""
+    """Hold Ctrl-C while a report is written, then raise it: an interrupt lands before
+    the first file is written or after the last rename, never between two."""
     handler = signal.getsignal(signal.SIGINT) \
         if threading.current_thread() is threading.main_thread() else None
     if handler is None:          # not the main thread, or a handler set outside Python
@@ -159,25 +176,41 @@ class Staged:
         """Write every staged file; returns their paths in the order they were added.
 
         ``make_folders`` creates missing destination folders (a report folder); without
-        it a missing folder is an error, as for a single ``--out`` file.
+        it a missing folder is an error, as for a single ``--out`` file. Ctrl-C is held
+        for the commit, which only copies rendered bytes: it then ends with the report
+        complete, never between two renames or with a temporary left behind.
         """
-        for path in self._files:
-            if make_folders:
-                path.parent.mkdir(parents=True, exist_ok=True)
-            if path.is_dir() and not path.is_symlink():
-                # rename(2) cannot replace a folder: fail before the first rename
-                raise IsADirectoryError(errno.EISDIR, "a folder is in the way", str(path))
+        made: list = []
+        with _sigint_deferred():
+            try:
+                for path in self._files:
+                    if make_folders:
+                        _make_folder(path.parent, made)
+                    elif not path.parent.is_dir():
+                        raise FileNotFoundError(errno.ENOENT, "no such folder",
+                                                str(path.parent))
+                    if path.is_dir() and not path.is_symlink():
+                        # rename(2) cannot replace a folder: fail before the first rename
+                        raise IsADirectoryError(errno.EISDIR, "a folder is in the way",
+                                                str(path))
+                self._write()
+            except BaseException:
+                for folder in reversed(made):     # only the empty folders made here
+                    with contextlib.suppress(OSError):
+                        folder.rmdir()
+                raise
+        return list(self._files)
+
+    def _write(self) -> None:
         temps = []
         try:
             for path, data in self._files.items():
                 temps.append((_temp_beside(path, data), path))
-            with _sigint_deferred():
-                for tmp, path in temps:
-                    os.replace(tmp, path)
+            for tmp, path in temps:
+                os.replace(tmp, path)
         finally:
             for tmp, _ in temps:
                 tmp.unlink(missing_ok=True)
-        return list(self._files)
 
 
 def atomic_write_bytes(path, data: bytes, *, make_folders: bool = False) -> Path:

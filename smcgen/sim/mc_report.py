@@ -29,6 +29,11 @@ def percent(v: float) -> str:
     return f"{100 * v:.2f}"
 
 
+def _line(text) -> str:
+    """User text on one Markdown line (a YAML block scalar may hold newlines)."""
+    return " ".join(str(text).split())
+
+
 def _g(v) -> str:
     return "—" if v is None else f"{v:.4g}"
 
@@ -36,7 +41,7 @@ def _g(v) -> str:
 def montecarlo_markdown(res) -> str:
     s = res.summary
     lo, hi = s["settled_fraction_ci95"]
-    lines = [f"# {res.title}: Monte Carlo of scenario `{res.scenario}`", "",
+    lines = [f"# {_line(res.title)}: Monte Carlo of scenario `{_line(res.scenario)}`", "",
              f"{s['samples']} samples, seed {s['seed']}, engine: {s['engine']}. "
              f"Settled (in the 2 % band for at least the last 10 % of the horizon): "
              f"**{s['settled']} of {s['samples']}** ({percent(s['settled_fraction'])} %, 95 % "
