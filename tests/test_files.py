@@ -385,3 +385,18 @@ def test_ctrl_c_of_a_running_command(tmp_path):
     assert not (out / "montecarlo.json").exists()
     # hidden files but the build's lock files (kept on purpose) are temporaries
     assert [p for p in out.rglob(".*") if p.suffix != ".lock"] == []
+
+
+def test_an_ignored_sigint_stays_ignored_while_a_report_is_written(tmp_path, monkeypatch):
+    real = os.replace
+
+    def replace(src, dst):
+        os.kill(os.getpid(), signal.SIGINT)
+        real(src, dst)
+    monkeypatch.setattr(files.os, "replace", replace)
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)   # as for a job started with `&`
+    try:
+        rep = _report(tmp_path / "r", ["one"])
+    finally:
+        signal.signal(signal.SIGINT, old)
+    assert all(p.is_file() for p in rep["files"])

@@ -133,21 +133,21 @@ def _make_folder(folder: Path, made: list) -> None:
 
 @contextlib.contextmanager
 def _sigint_deferred():
-    """Hold Ctrl-C while a report is written, then raise it: an interrupt lands before
+    """Hold Ctrl-C while a report is written, then deliver it: an interrupt lands before
     the first file is written or after the last rename, never between two."""
     handler = signal.getsignal(signal.SIGINT) \
         if threading.current_thread() is threading.main_thread() else None
-    if handler is None:          # not the main thread, or a handler set outside Python
+    if not callable(handler):    # another thread, SIG_IGN / SIG_DFL, or set outside Python
         yield
         return
     got = []
-    signal.signal(signal.SIGINT, lambda signum, frame: got.append(signum))
+    signal.signal(signal.SIGINT, lambda signum, frame: got.append(frame))
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, handler)
-    if got:
-        raise KeyboardInterrupt
+    if got:                      # Python's default handler raises KeyboardInterrupt
+        handler(signal.SIGINT, got[0])
 
 
 class Staged:
