@@ -140,7 +140,7 @@ def check_references(ctx: Context, data: dict, states: list, params: dict, uncer
                                                      "overrides name parameters, uncertain "
                                                      "parameters or 'delay'", at_key=True)
         for i, d in enumerate(sc.get("disturbances", []) or []):
-            if "state" in d and d["state"] not in states:
+            if "state" in d and d["state"] not in states and "dynamics" in data:
                 raise ctx.error(base + ("disturbances", i, "state"),
                                 f"'{d['state']}' is not a state")
 

@@ -1,0 +1,103 @@
+"""Every number of a model file is validated at load (issue #9, item 4).
+
+``tests/corpus/invalid/NAME.yaml`` are shipped models with one value changed; each
+``NAME.expected`` lists substrings (one a line) of the error. Both ``analyze`` and
+``simulate`` must refuse the file with exit status 2, a ``file:line:col`` location and the
+expected message, never with an internal error (exit 1) or a traceback.
+"""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from smcgen.cli import main
+from smcgen.errors import ModelError
+from smcgen.model.loader import load_model, load_model_text
+from smcgen.model.schema import MAX_DISTURBANCES, number_problem
+
+CORPUS = Path(__file__).parent / "corpus" / "invalid"
+FILES = sorted(CORPUS.glob("*.yaml"))
+MODELS = sorted((Path(__file__).parent.parent / "models").glob("*.yaml"))
+
+
+def test_corpus_covers_the_issue():
+    names = {f.stem for f in FILES}
+    # the probes of the issue: NaN/Inf settings, scenario overrides, and the former
+    # internal errors (ZeroDivisionError, IndexError, LinAlgError, TypeError, ValueError)
+    for probe in ("nan_equilibrium_tolerance", "inf_adaptive_gain", "override_negative_f_max",
+                  "override_negative_delay", "override_unknown_key", "camacho_without_dead_time",
+                  "horizon_shorter_than_sample", "seom_zero_at_origin",
+                  "log_of_negative_parameter", "huge_integer"):
+        assert probe in names
+    assert all(f.with_suffix(".expected").is_file() for f in FILES)
+
+
+@pytest.mark.parametrize("command", ["analyze", "simulate"])
+@pytest.mark.parametrize("path", FILES, ids=[f.stem for f in FILES])
+def test_invalid_model_is_refused_with_a_location(path, command, capsys, tmp_path):
+    argv = [command, str(path)] + (["--out", str(tmp_path / "out")] if command == "simulate"
+                                   else [])
+    rc = main(argv)
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert "internal error" not in err and "Traceback" not in err, err
+    assert re.search(rf"{re.escape(path.name)}:\d+:\d+: ", err), err
+    for fragment in path.with_suffix(".expected").read_text().splitlines():
+        if fragment.strip():
+            assert fragment in err, err
+    assert not (tmp_path / "out").exists()      # refused before anything was built
+
+
+@pytest.mark.parametrize("path", MODELS, ids=[m.stem for m in MODELS])
+def test_shipped_models_pass_the_number_checks(path):
+    # their scenario overrides (predictor: null, partial bounds, other observer poles, ...)
+    # are valid merged controller sections
+    model = load_model(path)
+    assert model.scenarios
+
+
+TF = """smcgen: 1
+name: g
+transfer_function: {K: 1.0, tau: 4.0, theta: 8.0}
+controller: {scheme: fopdt_smc, sample_time: 0.1, predictor: {delay: 8.0}}
+scenarios:
+  s:
+    horizon: 10
+    controller: OVERRIDE
+"""
+
+
+def test_null_override_allowed_where_the_schema_allows_null():
+    m = load_model_text(TF.replace("OVERRIDE", "{predictor: null}"), "g.yaml")
+    assert m.scenarios["s"]["controller"]["predictor"] is None
+
+
+def test_null_override_of_an_unknown_key_is_an_error():
+    with pytest.raises(ModelError, match=r"^g\.yaml:8:18: scenarios\.s\.controller\.gain: "
+                                         r"unknown key 'gain'"):
+        load_model_text(TF.replace("OVERRIDE", "{gain: null}"), "g.yaml")
+
+
+def test_override_sample_time_checked_against_the_horizon():
+    with pytest.raises(ModelError, match=r"^g\.yaml:7:14: scenarios\.s\.horizon: horizon 10 "
+                                         r"is shorter than one sample"):
+        load_model_text(TF.replace("OVERRIDE", "{sample_time: 20}"), "g.yaml")
+
+
+def test_number_problem_rules():
+    assert number_problem(float("nan"), ".nan")
+    assert number_problem(float("-inf"), "-.inf")
+    assert number_problem(float("inf"), "1e400")             # literal beyond the range
+    assert number_problem(0.0, "1e-400")                     # underflows to zero
+    assert number_problem(5e-324)                            # subnormal
+    assert number_problem(10 ** 400)                         # int beyond the range
+    for fine in (0.0, -0.0, 2.2250738585072014e-308, 1.7e308, 10 ** 300, True, "x"):
+        assert number_problem(fine, None) is None
+    assert number_problem(0.0, "0.000") is None and number_problem(0.0, "0e5") is None
+
+
+def test_disturbance_limit_matches_the_compiled_runner():
+    from smcgen.codegen.plant import MAX_DISTURBANCES as RUNNER_LIMIT
+    assert MAX_DISTURBANCES == RUNNER_LIMIT
