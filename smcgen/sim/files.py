@@ -6,8 +6,9 @@ folder and renamed over its target with :func:`os.replace`. A rename replaces a
 symbolic link at the destination instead of writing through it, so a link
 ``reports/NAME/fig.png -> /etc/x`` is replaced by the report's file and ``/etc/x`` is
 untouched. A report of several files is a :class:`Staged` set: everything is rendered
-first, then written to temporaries, then renamed together, so a failure or Ctrl-C
-leaves the previous report (or none), never half of one. See docs/files.md.
+first, then written to temporaries, then renamed together, so a failure leaves the
+previous report (or none) and Ctrl-C the previous or the complete new one, never half of
+one. See docs/files.md.
 
 Examples
 --------
@@ -49,8 +50,9 @@ _MODE = 0o644             # as the C build's files (runtime/build.py)
 
 
 def literal(text) -> str:
-    """User text to show as written in a plot: ``$`` escaped, so matplotlib never reads
-    it as mathtext (an unbalanced or invalid ``$...$`` raises ParseException at save)."""
+    """User text to show as written in a plot: ``$`` escaped. Matplotlib reads text
+    between two ``$`` as mathtext: a formula it cannot parse raises ParseException when
+    the figure is saved, one it can is typeset instead of shown as typed."""
     return str(text).replace("$", r"\$")
 
 
