@@ -400,3 +400,22 @@ def test_an_ignored_sigint_stays_ignored_while_a_report_is_written(tmp_path, mon
     finally:
         signal.signal(signal.SIGINT, old)
     assert all(p.is_file() for p in rep["files"])
+
+
+def test_montecarlo_report_with_dollars_replaces_a_link(tmp_path, capsys):
+    text = (MODELS / "ex2_1_fopdt.yaml").read_text().replace(
+        "title: FOPDT process (thesis Example 2.1)", "title: 'cost $x$ and $\\frac'").replace(
+        "time_unit: min", "time_unit: '$ per min'")
+    p = tmp_path / "m.yaml"
+    p.write_text(text)
+    victim = tmp_path / "victim"
+    victim.write_text("keep me")
+    out = tmp_path / "mc"
+    out.mkdir()
+    (out / "montecarlo.png").symlink_to(victim)
+    code = main(["montecarlo", str(p), "--samples", "8", "--no-progress", "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    assert victim.read_text() == "keep me"
+    assert (out / "montecarlo.png").read_bytes()[:4] == b"\x89PNG"
+    assert "cost $x$ and $\\frac" in (out / "montecarlo.md").read_text()
+    assert _temps(tmp_path) == []
