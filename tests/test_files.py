@@ -76,6 +76,15 @@ def test_a_dangling_link_is_replaced_and_nothing_created_at_its_target(tmp_path)
     assert not (tmp_path / "elsewhere").exists() and not (tmp_path / "f.png").is_symlink()
 
 
+def test_a_link_to_a_folder_is_replaced_and_the_folder_untouched(tmp_path):
+    (tmp_path / "d").mkdir()
+    (tmp_path / "d" / "inside").write_text("keep me")
+    (tmp_path / "f.png").symlink_to(tmp_path / "d")
+    atomic_write_text(tmp_path / "f.png", "x")
+    assert (tmp_path / "f.png").read_text() == "x"
+    assert [q.name for q in (tmp_path / "d").iterdir()] == ["inside"]
+
+
 def test_a_failure_while_staging_leaves_every_target_as_it_was(tmp_path, monkeypatch):
     (tmp_path / "a").write_text("old a")
     st = Staged()
