@@ -117,18 +117,41 @@ def transfer_function_from_spec(spec, source: str = "<scenario>") -> TransferFun
     return parse_transfer_function(Context(doc), ("tf",), {})
 
 
+def _check_observer(ctx: Context, data: dict, states: list, obs: dict, path: tuple,
+                    own: dict) -> None:
+    """An observer (the model's, or merged with a scenario's override ``own``) reads one
+    measured state and places one pole per other state."""
+    if obs.get("measured") and obs["measured"] not in states:
+        raise ctx.error(path + ("measured",), f"'{obs['measured']}' is not a state")
+    measured = data.get("measured", states)
+    if obs.get("measured") and obs["measured"] not in measured:
+        raise ctx.error(path + ("measured",), f"the observer reads '{obs['measured']}', "
+                        f"which is not measured (measured: {', '.join(measured)}); list it "
+                        "under 'measured' or read a measured state")
+    if not obs.get("measured") and len(measured) != 1 and states:
+        raise ctx.error(path, "name the state the observer reads (observer.measured): the "
+                        f"model measures {len(measured)} states", at_key=True)
+    poles = obs.get("poles")
+    if poles is not None and states and len(poles) != len(states) - 1:
+        p = path + ("poles",) if "poles" in own else path
+        raise ctx.error(p, f"{len(poles)} observer pole(s) for {len(states) - 1} unmeasured "
+                        f"state(s); give one pole per state besides the measured one")
+    for k in (own.get("initial") or {}):
+        if k not in states:
+            raise ctx.error(path + ("initial", k), f"'{k}' is not a state", at_key=True)
+
+
 def check_references(ctx: Context, data: dict, states: list, params: dict, uncertain: dict):
     ctrl = data.get("controller") or {}
     obs = ctrl.get("observer") or {}
-    if obs.get("measured") and obs["measured"] not in states:
-        raise ctx.error(("controller", "observer", "measured"),
-                        f"'{obs['measured']}' is not a state")
-    for k in (obs.get("initial") or {}):
-        if k not in states:
-            raise ctx.error(("controller", "observer", "initial", k), f"'{k}' is not a state",
-                            at_key=True)
+    if obs:
+        _check_observer(ctx, data, states, obs, ("controller", "observer"), obs)
     for name, sc in (data.get("scenarios") or {}).items():
         base = ("scenarios", name)
+        over = (sc.get("controller") or {}).get("observer")
+        if isinstance(over, dict):
+            _check_observer(ctx, data, states, {**obs, **over}, base + ("controller",
+                                                                        "observer"), over)
         for k in sc.get("initial", {}) or {}:
             if k not in states:
                 raise ctx.error(base + ("initial", k), f"'{k}' is not a state; initial values "
@@ -179,13 +202,27 @@ def _check_timing(ctx: Context, data: dict, name: str, sc: dict) -> None:
                         "the horizon or lengthen the sample time")
 
 
-def _check_process_kind(ctx: Context, data: dict, name: str, sc: dict) -> None:
+def _check_process_kind(ctx: Context, data: dict, name: str, sc: dict, params: dict) -> None:
     """Scenario entries that only one kind of process can use."""
     base = ("scenarios", name)
     matrix = "transfer_matrix" in data
     siso_tf = "transfer_function" in data
     n_out = len(data["transfer_matrix"]) if matrix else 1
     plant = sc.get("plant") or {}
+    if sc.get("open_loop") and "dynamics" not in data:
+        raise ctx.error(base + ("open_loop",), "an open-loop run holds the input at its "
+                        "operating value, which needs a state-space model; remove "
+                        "open_loop", at_key=True)
+    if siso_tf:
+        # the plant is simulated as its state-space realization: strictly proper
+        tf_path = (base + ("plant", "transfer_function") if "transfer_function" in plant
+                   else ("transfer_function",))
+        tf = parse_transfer_function(ctx, tf_path, params)
+        if len(tf.num) >= len(tf.den):
+            raise ctx.error(tf_path + ("num",), f"scenario {name} simulates this transfer "
+                            "function, and a plant must be strictly proper (numerator "
+                            "degree below the denominator's); drop the leading numerator "
+                            "coefficient or add a lag")
     if "transfer_function" in plant and not siso_tf:
         raise ctx.error(base + ("plant", "transfer_function"), "a plant transfer_function "
                         "replaces the model's own, so it needs a model with a "
@@ -211,7 +248,14 @@ def _check_process_kind(ctx: Context, data: dict, name: str, sc: dict) -> None:
                     raise ctx.error(path + ("transfer_functions", j), "a disturbance "
                                     "transfer function is a FOPDT {K, tau, theta}")
     value = sc.get("setpoint", {}).get("value") if isinstance(sc.get("setpoint"), dict) \
-        else None
+        else sc.get("setpoint")
+    scheme = (sc.get("controller") or {}).get("scheme",
+                                              (data.get("controller") or {}).get("scheme"))
+    if not matrix and not sc.get("open_loop") and value not in (None, 0) \
+            and scheme not in (None, "sopdt_smc", "fopdt_smc"):
+        raise ctx.error(base + ("setpoint",), f"{scheme} is a regulator (it holds the "
+                        "operating point): setpoint changes are for the ch. 2 schemes; "
+                        "remove 'setpoint'", at_key=True)
     if isinstance(value, list) and (not matrix or len(value) != n_out):
         raise ctx.error(base + ("setpoint", "value"), f"{len(value)} setpoint(s) for "
                         f"{n_out} output(s); give "
@@ -305,7 +349,7 @@ def resolve_scenarios(ctx: Context, data: dict, const_names: dict) -> dict:
     params = {k: v for k, v in const_names.items() if not k.endswith("_op")}
     for name, sc in (data.get("scenarios") or {}).items():
         _check_timing(ctx, data, name, sc)
-        _check_process_kind(ctx, data, name, sc)
+        _check_process_kind(ctx, data, name, sc, params)
         _check_compare(ctx, data, name, sc, params)
         sc = dict(sc)
         base = ("scenarios", name)
