@@ -428,3 +428,15 @@ def test_montecarlo_report_with_dollars_replaces_a_link(tmp_path, capsys):
     assert (out / "montecarlo.png").read_bytes()[:4] == b"\x89PNG"
     assert "cost $x$ and $\\frac" in (out / "montecarlo.md").read_text()
     assert _temps(tmp_path) == []
+
+
+def test_scenarios_of_one_figure_with_the_same_title_are_both_drawn(tmp_path, monkeypatch):
+    seen = []
+    real = report.scenario_png
+
+    def spy(runs, **kw):
+        seen.append(list(runs))
+        return real(runs, **kw)
+    monkeypatch.setattr(report, "scenario_png", spy)
+    _report(tmp_path, ["a", "b"], figure="3.2", scenario_title="same")
+    assert seen == [["same", "same (b)"]]

@@ -103,7 +103,9 @@ def write_report(out_dir, *, title: str, time_unit: str, output: str, input_name
         full = textwrap.fill(f"{title}{': ' + what if what else ''}{label}", 90)
         runs = {}
         for n in names:
-            runs[scenarios[n].get("title", n)] = results[n][0]
+            entry = scenarios[n].get("title", n)
+            # two scenarios of one figure with the same title both stay in the legend
+            runs[entry if entry not in runs else f"{entry} ({n})"] = results[n][0]
         # a baseline is drawn once per figure (its first scenario): the scenarios of one
         # thesis figure share the plant, and the baselines do not depend on our settings
         for n in names:
