@@ -354,3 +354,44 @@ def test_interrupted_compiler_leaves_no_temporary_library(tmp_path, monkeypatch)
         compile(MODELS / "ch3_cstr.yaml", tmp_path / "build")
     names = [p.name for p in (tmp_path / "build").iterdir()]
     assert not [n for n in names if n.endswith(".so")], names
+
+
+# --- sizes refused with their numbers (exit 2, not a crash) --------------------------------
+
+def _cli(args, capsys):
+    from smcgen.cli import main
+    rc = main(args)
+    return rc, capsys.readouterr().err
+
+
+def test_huge_predictor_delay_is_refused_with_its_numbers(tmp_path, capsys):
+    text = (MODELS / "ch3_cstr.yaml").read_text()
+    assert "predictor: {delay: 0.5}" in text
+    path = tmp_path / "m.yaml"
+    path.write_text(text.replace("predictor: {delay: 0.5}", "predictor: {delay: 1000}", 1))
+    rc, err = _cli(["compile", str(path), "-o", str(tmp_path / "out")], capsys)
+    assert rc == 2, err
+    assert "100000 samples" in err and "20000" in err and "sample_time >=" in err
+    assert not (tmp_path / "out" / "libch3_cstr.so").exists()
+
+
+def test_huge_transfer_function_delay_is_refused(tmp_path, capsys):
+    text = (MODELS / "ex2_1_fopdt.yaml").read_text().split("\nscenarios:")[0] + "\n"
+    path = tmp_path / "m.yaml"
+    text = text.replace("predictor: {delay: 8.0}", "predictor: {}", 1)
+    path.write_text(text.replace("theta: 8.0}", "theta: 8.0e6}", 1))
+    assert path.read_text() != text
+    rc, err = _cli(["compile", str(path), "-o", str(tmp_path / "out")], capsys)
+    assert rc == 2, err
+    assert "samples" in err and "ring buffer" in err
+
+
+def test_stiff_model_is_refused_with_the_sample_time_that_fits(tmp_path, capsys):
+    path = tmp_path / "stiff.yaml"
+    path.write_text("smcgen: 1\nname: stiff\nstates: {x: 0}\ninput: {u: 0}\noutput: x\n"
+                    "dynamics: {x: -1e6*x + u}\ninput_limits: [-1, 1]\n"
+                    "controller: {scheme: adaptive_smc, sample_time: 1, "
+                    "bounds: {f_max: 0.1, b_min: 0.5}}\n")
+    rc, err = _cli(["compile", str(path), "-o", str(tmp_path / "out")], capsys)
+    assert rc == 2, err
+    assert "RK4 sub-steps" in err and "at most 64" in err and "sample_time <= 6.4e-06" in err

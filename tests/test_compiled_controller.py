@@ -227,15 +227,22 @@ def test_cache_hit_rebuild_and_foreign_library(tmp_path):
     assert changed.manifest["model_hash"] != first.manifest["model_hash"]
     assert lib.stat().st_mtime_ns != stamp                 # rebuilt
     assert changed.manifest["settings"]["beta"] == 0.04
-    # a library of another model under this model's name is refused
+    # a library of another model under this model's name is not a cache hit (its SHA-256
+    # differs from the manifest's) and is refused by the loader
     other = tmp_path / "other"
     g = compile_model(GUARD_MODEL, other)
     assert g.name == "guard_test"
     shutil.copyfile(other / "libguard_test.so", out / "libch3_cstr.so")
-    from smcgen.runtime.build import cached_build
-    hit = cached_build(out, "ch3_cstr", changed.manifest["model_hash"])
-    with pytest.raises(StaleLibraryError):
-        load(hit)
+    from smcgen.runtime.build import BuiltLibrary, cached_build
+    assert cached_build(out, "ch3_cstr", changed.manifest["model_hash"]) is None
+    with pytest.raises(StaleLibraryError, match="SHA-256"):
+        load(BuiltLibrary("ch3_cstr", out / "libch3_cstr.so", out, dict(changed.manifest),
+                          True))
+    # without the hash in the manifest, the version string still tells them apart
+    legacy = {k: v for k, v in changed.manifest.items() if k != "library_sha256"}
+    with pytest.raises(StaleLibraryError, match="not the library of model ch3_cstr"):
+        load(BuiltLibrary("ch3_cstr", out / "libch3_cstr.so", out, legacy, True))
+    assert compile_model(p, out).manifest["settings"]["beta"] == 0.04     # rebuilt
 
 
 def test_state_view_is_read_only(ch3):
