@@ -252,4 +252,5 @@ class GeneratedCode:
     name: str
     files: Mapping                 # file name -> bytes
     manifest: Mapping
-    content_hash: str
+    content_hash: str              # sha256 of the emitted files (manifest excluded)
+    model_hash: str = ""           # cache key of the build (not part of the files)

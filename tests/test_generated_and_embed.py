@@ -89,3 +89,30 @@ def test_committed_sources_build_strictly_and_export_only_their_names(name, tmp_
                 if len(ln.split()) == 3 and ln.split()[1] in "BbDd"
                 and not ln.split()[2].startswith("completed.")]     # crtstuff's flag
     assert set(writable) <= toolchain, set(writable) - toolchain
+
+
+def test_provenance_is_by_content_not_by_smcgen_sources(tmp_path, monkeypatch):
+    """A change to smcgen that does not change what is emitted (a comment in any module:
+    a new source fingerprint) changes the build's cache key but not one byte of
+    generated/; the header and the version string carry the law hash, which follows the
+    synthesized law (a changed setting gives another)."""
+    import smcgen.pipeline as pl
+    from smcgen.codegen.emit import law_hash
+    models = tmp_path / "models"
+    models.mkdir()
+    shutil.copy(MODELS / "ch3_cstr.yaml", models)
+    out = tmp_path / "gen"
+    assert regenerate(models, out) == [("ch3_cstr", "written")]
+    model = load_model(models / "ch3_cstr.yaml")
+    key = pl.model_hash(model)
+    monkeypatch.setattr(pl, "_FINGERPRINT", ["a comment was added somewhere"])
+    assert pl.model_hash(model) != key
+    assert regenerate(models, out, check=True) == [("ch3_cstr", "ok")]
+    law = pl.synthesize(model)
+    h = law_hash(law)
+    header = (out / "ch3_cstr" / "ch3_cstr.h").read_text()
+    assert f"law hash {h}" in header and key not in header
+    manifest = json.loads((out / "ch3_cstr" / "ch3_cstr.manifest.json").read_text())
+    assert manifest["law_hash"] == h and "model_hash" not in manifest
+    from dataclasses import replace
+    assert law_hash(replace(law, constants={**law.constants, "BETA": 0.04})) != h

@@ -13,6 +13,7 @@ import hashlib
 import json
 import re
 import tempfile
+from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 from string import Template
@@ -157,6 +158,35 @@ def resolve_flags(text: str, flags: dict) -> str:
     return "".join(out)
 
 
+def _canonical(obj):
+    """JSON-ready canonical form of a law's content: SymPy objects by ``srepr``, floats
+    by ``repr`` (exact), mappings with sorted keys."""
+    if isinstance(obj, sp.Basic):
+        return "sympy:" + sp.srepr(obj)
+    if isinstance(obj, Mapping):
+        return {str(k): _canonical(v) for k, v in sorted(obj.items(), key=lambda kv: str(kv[0]))}
+    if isinstance(obj, (list, tuple)):
+        return [_canonical(v) for v in obj]
+    if isinstance(obj, float):
+        return "float:" + repr(obj)
+    if obj is None or isinstance(obj, (str, int, bool)):
+        return obj
+    if hasattr(obj, "__dataclass_fields__"):
+        return {f: _canonical(getattr(obj, f)) for f in obj.__dataclass_fields__}
+    return "repr:" + repr(obj)
+
+
+def law_hash(law: ControllerLaw) -> str:
+    """Provenance by content: sha256 of the synthesized law (every field but the build's
+    cache key) and the CasADi/SymPy versions that turn it into C, 32 hex digits.
+
+    Unlike a fingerprint of smcgen's sources, it changes only when what is emitted can
+    change, so ``generated/`` is rewritten only for a real change of the code."""
+    fields = {f: getattr(law, f) for f in law.__dataclass_fields__ if f != "model_hash"}
+    doc = {"law": _canonical(fields), "casadi": ca.__version__, "sympy": sp.__version__}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:32]
+
+
 def generate(law: ControllerLaw) -> GeneratedCode:
     """Emit ``NAME.h``, ``NAME.c``, ``NAME_casadi.inc`` and the manifest for ``law``.
 
@@ -191,7 +221,8 @@ def generate(law: ControllerLaw) -> GeneratedCode:
                if k not in ("NX", "NY", "NU", "NBUF", "NLOOP")]
     lo, hi = law.constants["ULO"], law.constants["UHI"]
     uop = law.constants.get("UOP", 0.0)
-    version_string = f"smcgen {__version__} {name} {law.model_hash}"
+    lhash = law_hash(law)
+    version_string = f"smcgen {__version__} {name} {lhash}"
     title = comment(law.settings.get("title", name), "title")
     time_unit = comment(law.settings.get("time_unit", "time units"), "time_unit")
     fields = [f"    double {identifier(f.name)}[{int(f.length)}];  "
@@ -211,7 +242,8 @@ def generate(law: ControllerLaw) -> GeneratedCode:
         extra_api = ("\n/* setpoint of the output, absolute units (default: operating value) */"
                      f"\n{name}_API int {name}_set_setpoint({name}_state *s, double r);")
     subst = {
-        "NAME": name, "SCHEME": law.scheme, "VERSION": __version__, "HASH": law.model_hash,
+        "NAME": name, "SCHEME": law.scheme, "VERSION": __version__, "HASH": lhash,
+        "CASADI_VERSION": ca.__version__, "SYMPY_VERSION": sp.__version__,
         "TITLE": title, "TIME_UNIT": time_unit,
         "INPUT": law.input, "U_ABS_LO": _f(uop + lo), "U_ABS_HI": _f(uop + hi),
         "Y_DOC": _doc_lines(y_doc), "STATE_DOC": _doc_lines(state_doc),
@@ -261,7 +293,7 @@ def generate(law: ControllerLaw) -> GeneratedCode:
     content_hash = digest.hexdigest()
     manifest = {
         "smcgen": __version__, "name": name, "scheme": law.scheme,
-        "model_hash": law.model_hash, "content_hash": content_hash,
+        "law_hash": lhash, "content_hash": content_hash,
         "versions": {"casadi": ca.__version__, "sympy": sp.__version__},
         "version_string": version_string,
         "sizes": {"NX": ic["NX"], "NY": ic["NY"], "NU": ic["NU"], "NBUF": ic["NBUF"]},
@@ -275,4 +307,4 @@ def generate(law: ControllerLaw) -> GeneratedCode:
     }
     files[f"{name}.manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True)
                                       + "\n").encode()
-    return GeneratedCode(name, files, manifest, content_hash)
+    return GeneratedCode(name, files, manifest, content_hash, law.model_hash)

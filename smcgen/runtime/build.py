@@ -171,6 +171,7 @@ def build(gen: GeneratedCode, out_dir, compiler: str | None = None) -> BuiltLibr
     lib = _inside(out, f"lib{gen.name}.so")
     digest = _compile_shared(cc, [out / f"{gen.name}.c"], lib)
     manifest = dict(gen.manifest)
+    manifest["model_hash"] = gen.model_hash     # the cache key: model file, options, smcgen
     manifest["built_hash"] = gen.content_hash
     manifest["library_sha256"] = digest
     manifest["build"] = {"compiler": os.path.basename(cc), "flags": list(CFLAGS + _SHARED)}
