@@ -148,6 +148,13 @@ class _Plan:
         self.measurement = sc.get("measurement")
         tf_model = model.state_space is None
         delta = _design_delta(model) if tf_model else 0.0
+        if delta >= 1 and (spec.spread is None or spec.delay_spread is None):
+            # a spread of ±100 % or more draws zero or negative gains and time scales
+            raise ModelError(f"delta = {delta:g} is the default Monte Carlo spread of a "
+                             "transfer function, and a spread must be below 1 (a draw would "
+                             "have a zero or negative gain or time scale); give --spread and "
+                             "--delay-spread", None,
+                             f"{model.where('controller.delta')}: controller.delta")
         self.spread = spec.spread if spec.spread is not None else delta
         self.delay_spread = spec.delay_spread if spec.delay_spread is not None else delta
         overrides = sc.get("controller") or None

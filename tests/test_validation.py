@@ -101,3 +101,20 @@ def test_number_problem_rules():
 def test_disturbance_limit_matches_the_compiled_runner():
     from smcgen.codegen.plant import MAX_DISTURBANCES as RUNNER_LIMIT
     assert MAX_DISTURBANCES == RUNNER_LIMIT
+
+
+def test_montecarlo_refuses_a_default_spread_of_100_percent(tmp_path, capsys):
+    # a transfer function's default spread is its controller.delta: at 1 a draw would have a
+    # zero gain (and the integrator's rate margin divided by zero)
+    src = (Path(__file__).parent.parent / "models" / "ex2_1_fopdt.yaml").read_text()
+    path = tmp_path / "wide.yaml"
+    path.write_text(src.replace("delta: 0.25 ", "delta: 1.0 "))
+    rc = main(["montecarlo", str(path), "--samples", "2", "--no-progress",
+               "--out", str(tmp_path / "mc")])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert re.search(r"wide\.yaml:\d+: controller\.delta: delta = 1 is the default Monte "
+                     r"Carlo spread", err), err
+    assert "give --spread and --delay-spread" in err
+    assert main(["montecarlo", str(path), "--samples", "2", "--no-progress", "--spread", "0.2",
+                 "--delay-spread", "0.2", "--out", str(tmp_path / "mc2")]) == 0

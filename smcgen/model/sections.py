@@ -223,6 +223,17 @@ def _check_process_kind(ctx: Context, data: dict, name: str, sc: dict, params: d
                             "function, and a plant must be strictly proper (numerator "
                             "degree below the denominator's); drop the leading numerator "
                             "coefficient or add a lag")
+    if matrix and "delay" in plant:
+        raise ctx.error(base + ("plant", "delay"), "a transfer matrix has a dead time per "
+                        "element; scale them with transfer_matrix_scale: {theta: ...}",
+                        at_key=True)
+    if "dynamics" not in data:
+        for k in plant:
+            if k not in ("delay", "transfer_function", "transfer_matrix_scale"):
+                raise ctx.error(base + ("plant", k), f"a parameter override ('{k}') changes "
+                                "the physics of a state-space model; for a transfer "
+                                "function give plant.transfer_function instead",
+                                at_key=True)
     if "transfer_function" in plant and not siso_tf:
         raise ctx.error(base + ("plant", "transfer_function"), "a plant transfer_function "
                         "replaces the model's own, so it needs a model with a "
