@@ -164,6 +164,10 @@ class _Plan:
         self.kind = ("matrix" if tf_model and len(model.transfer) > 1 else
                      "tf" if tf_model else "state")
         getattr(self, f"_setup_{self.kind}")()     # errors here come before any build
+        ts = (overrides or {}).get("sample_time", model.controller.get("sample_time"))
+        if self.kind != "matrix" and ts is not None:
+            from smcgen.scenarios import check_plant_steps
+            check_plant_steps(model, name, float(ts), self.horizon, self.rate)
         if spec.compare and not sc.get("compare"):
             self._setup_baselines(None)               # the error, before any build
         self._compile(overrides, out_dir)

@@ -15,8 +15,8 @@ from pathlib import Path
 from smcgen.errors import SynthesisError
 from smcgen.pipeline import analyze, compile, load_model, synthesize
 
-__all__ = ["controller_dir", "compile_runner", "run_scenario", "simulate", "fastest_rate",
-           "matrix_plant", "matrix_setpoint", "scenario_setpoint"]
+__all__ = ["controller_dir", "compile_runner", "check_plant_steps", "run_scenario", "simulate",
+           "fastest_rate", "matrix_plant", "matrix_setpoint", "scenario_setpoint"]
 
 
 def fastest_rate(model) -> float:
@@ -38,6 +38,21 @@ def fastest_rate(model) -> float:
         A = jacobian_at(f, ss.x, {xi: sp.S.Zero for xi in ss.x})
         poles = np.linalg.eigvals(np.array(A.tolist(), dtype=float))
     return float(max((abs(complex(p)) for p in poles), default=1.0))
+
+
+def check_plant_steps(model, name: str, ts: float, horizon: float, rate: float) -> None:
+    """Refuse a scenario whose plant integration would not end (a process far stiffer
+    than its sample time needs ~ts * rate / PLANT_STEP_BOUND RK4 steps per sample)."""
+    from smcgen.errors import ModelError
+    from smcgen.sim.closed_loop import MAX_PLANT_STEPS, plant_steps
+    steps = plant_steps(ts, horizon, rate)
+    if steps > MAX_PLANT_STEPS:
+        raise ModelError(f"the plant's fastest pole (rate {rate:.3g} per {model.time_unit}) "
+                         f"needs {steps:.3g} integration steps over the horizon {horizon:g}, "
+                         f"more than {MAX_PLANT_STEPS:.0e}; check the time constants (a "
+                         "process this stiff is not sampled at "
+                         f"{ts:g}) or shorten the horizon", None,
+                         f"{model.where(f'scenarios.{name}')}: scenarios.{name}")
 
 
 def controller_dir(out_dir, name: str, overrides) -> Path:
@@ -109,6 +124,9 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
     if model.transfer is not None and len(model.transfer) > 1:
         return _matrix_scenario(model, name, sc, out_dir, controller)
     overrides = sc.get("controller") or None
+    ts = (overrides or {}).get("sample_time", (model.controller or {}).get("sample_time"))
+    if ts is not None:                  # before anything is built
+        check_plant_steps(model, name, float(ts), float(sc["horizon"]), fastest_rate(model))
     runner = None
     if controller == "runner" and not runner_covers(model, sc):
         controller = "compiled"
@@ -278,6 +296,7 @@ def _open_loop(model, name: str, sc):
     ts = float(ctrl.get("sample_time", float(sc["horizon"]) / 2000))
     plant = plant_for_scenario(model, sc)
     rate = fastest_rate(model)
+    check_plant_steps(model, name, ts, float(sc["horizon"]), rate)
     limits = model.input_limits or (-np.inf, np.inf)
     res = run_closed_loop(plant, _HoldOperatingInput(ss.operating_point[ss.input]), ts,
                           float(sc["horizon"]), fastest_rate=rate, u_limits=tuple(limits))

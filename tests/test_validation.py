@@ -118,3 +118,19 @@ def test_montecarlo_refuses_a_default_spread_of_100_percent(tmp_path, capsys):
     assert "give --spread and --delay-spread" in err
     assert main(["montecarlo", str(path), "--samples", "2", "--no-progress", "--spread", "0.2",
                  "--delay-spread", "0.2", "--out", str(tmp_path / "mc2")]) == 0
+
+
+@pytest.mark.parametrize("command", ["simulate", "montecarlo"])
+def test_a_process_far_stiffer_than_its_sample_time_is_refused(command, tmp_path, capsys):
+    # tau = 1e-200 needs ~1e203 plant RK4 steps: refused before anything is built, instead
+    # of a simulation that never ends
+    src = (Path(__file__).parent.parent / "models" / "ex2_1_fopdt.yaml").read_text()
+    path = tmp_path / "stiff.yaml"
+    path.write_text(src.replace("tau: 4.0,", "tau: 1e-200,"))
+    extra = ["--samples", "2", "--no-progress"] if command == "montecarlo" else []
+    rc = main([command, str(path), *extra, "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert re.search(r"stiff\.yaml:\d+: scenarios\.nominal: the plant's fastest pole", err), err
+    assert "check the time constants" in err
+    assert not (tmp_path / "out" / "build").exists()

@@ -19,10 +19,26 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["SimResult", "run_closed_loop", "rk4_interval", "measurement_perturbation",
-           "PLANT_STEP_BOUND"]
+           "PLANT_STEP_BOUND", "MAX_PLANT_STEPS", "plant_steps"]
 
 #: Plant RK4 sub-steps keep (step) x (fastest linear rate) below this bound.
 PLANT_STEP_BOUND = 0.02
+#: Most plant RK4 steps of one simulated scenario; the shipped scenarios take at most
+#: 20 000. A process far stiffer than its sample time would otherwise run for ever.
+MAX_PLANT_STEPS = 100_000_000
+
+
+def plant_steps(ts: float, horizon: float, fastest_rate: float) -> float:
+    """RK4 steps the plant of a scenario takes (at least one per sample; a float, since a
+    stiff process can need more than any integer type holds).
+
+    Examples
+    --------
+    >>> plant_steps(0.1, 100.0, 0.25), plant_steps(0.1, 100.0, 1e200) > MAX_PLANT_STEPS
+    (2000.0, True)
+    """
+    hmax = min(ts, PLANT_STEP_BOUND / max(fastest_rate, 1e-12))
+    return float(max(1, math.ceil(ts / hmax - 1e-9)) * round(horizon / ts))
 
 
 @dataclass(frozen=True)
