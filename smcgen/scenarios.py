@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from pathlib import Path
 
 from smcgen.errors import SynthesisError
@@ -38,6 +39,28 @@ def fastest_rate(model) -> float:
         A = jacobian_at(f, ss.x, {xi: sp.S.Zero for xi in ss.x})
         poles = np.linalg.eigvals(np.array(A.tolist(), dtype=float))
     return float(max((abs(complex(p)) for p in poles), default=1.0))
+
+
+def _finite_metrics(met: dict, name: str, label: str, warnings: list) -> dict:
+    """Metrics with non-finite values as None (JSON null), and a warning saying so: a
+    closed loop that diverged to inf or NaN is a result to report, not a crash.
+
+    Examples
+    --------
+    >>> w = []
+    >>> _finite_metrics({"iae": 1.0, "ise": float("inf"), "status_flags": 0}, "s", "pi", w)
+    {'iae': 1.0, 'ise': None, 'status_flags': 0}
+    >>> w[0].startswith("scenario s: pi: ise not finite")
+    True
+    """
+    bad = [k for k, v in met.items() if isinstance(v, float) and not math.isfinite(v)]
+    if bad:
+        warnings.append(f"scenario {name}: {label}: {', '.join(bad)} not finite (the loop "
+                        "diverged or its errors overflow a double); reported as null")
+    out = {k: (None if k in bad else v) for k, v in met.items()}
+    if isinstance(out.get("per_loop"), list):
+        out["per_loop"] = [_finite_metrics(m, name, label, []) for m in out["per_loop"]]
+    return out
 
 
 def check_plant_steps(model, name: str, ts: float, horizon: float, rate: float) -> None:
@@ -166,8 +189,10 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
                               fastest_rate=rate, u_limits=tuple(settings["input_limits"]),
                               setpoint=float(value), setpoint_at=float(at),
                               record_observer=observed)
+    warnings = []
     met = metrics(res)
     met["final_abs_error"] = float(np.abs(res.y[-1] - res.r[-1]))
+    met = _finite_metrics(met, name, "the closed loop", warnings)
     baselines = {}
     for bname in sc.get("compare") or []:
         from smcgen.synthesis.baselines import make_baselines
@@ -176,10 +201,9 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
             bres = run_closed_loop(plant, base, ts, horizon, measurement=sc.get("measurement"),
                                    fastest_rate=rate, u_limits=tuple(settings["input_limits"]),
                                    setpoint=float(value), setpoint_at=float(at))
-            baselines[label] = (bres, metrics(bres))
+            baselines[label] = (bres, _finite_metrics(metrics(bres), name, label, warnings))
     settings["baselines"] = baselines
     seom_info = settings.get("seom") or {}
-    warnings = []
     for key, what in (("margin_lost_time", "the SEOM's b_min margin is lost"),
                       ("singular_time", "L_g h_s(0, t) vanishes (singular time)")):
         t_crit = seom_info.get(key)
@@ -216,16 +240,18 @@ def _matrix_scenario(model, name, sc, out_dir, controller):
     else:
         res = run_matrix_loop(plant, ctrl, ts, horizon, setpoint=spv, setpoint_at=at,
                               u_limits=limits, measurement=sc.get("measurement"))
-    met = matrix_metrics(res)
+    warnings = []
+    met = _finite_metrics(matrix_metrics(res), name, "the closed loop", warnings)
     baselines = {}
     for bname in sc.get("compare") or []:
         from smcgen.synthesis.baselines import make_matrix_baseline
         base = make_matrix_baseline(bname, model, ts, limits)
         bres = run_matrix_loop(plant, base, ts, horizon, setpoint=spv, setpoint_at=at,
                                u_limits=limits, measurement=sc.get("measurement"))
-        baselines[bname] = (bres, matrix_metrics(bres))
+        baselines[bname] = (bres, _finite_metrics(matrix_metrics(bres), name, bname,
+                                                  warnings))
     settings["baselines"] = baselines
-    settings["warnings"] = []
+    settings["warnings"] = warnings
     return res, met, settings
 
 
@@ -313,7 +339,10 @@ def _open_loop(model, name: str, sc):
     res = replace(res, extra=extra)
     met = metrics(res)
     met["final_abs_error"] = float(abs(res.y[-1]))
-    return res, met, {"scheme": "open_loop", "sample_time": ts, "input_limits": list(limits)}
+    warnings: list = []
+    met = _finite_metrics(met, name, "the open-loop plant", warnings)
+    return res, met, {"scheme": "open_loop", "sample_time": ts, "input_limits": list(limits),
+                      "warnings": warnings}
 
 
 def simulate(model, scenario=None, out_dir="build", controller="runner"):

@@ -134,3 +134,20 @@ def test_a_process_far_stiffer_than_its_sample_time_is_refused(command, tmp_path
     assert re.search(r"stiff\.yaml:\d+: scenarios\.nominal: the plant's fastest pole", err), err
     assert "check the time constants" in err
     assert not (tmp_path / "out" / "build").exists()
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
+def test_a_diverging_loop_is_reported_with_null_metrics(tmp_path, capsys):
+    # K = 1e200 is a finite, valid gain; e² overflows a double. The report says so instead
+    # of failing to write JSON (exit 1)
+    import json
+    src = (Path(__file__).parent.parent / "models" / "ex2_1_fopdt.yaml").read_text()
+    path = tmp_path / "huge_gain.yaml"
+    path.write_text(src.replace("K: 1.0,", "K: 1e200,"))
+    rc = main(["simulate", str(path), "--scenario", "nominal", "--controller", "reference",
+               "--json", "--out", str(tmp_path / "out")])
+    out = capsys.readouterr().out
+    assert rc == 0
+    met = json.loads(out)["scenarios"]["nominal"]["controller"]
+    assert met["ise"] is None and met["tv_u"] is not None
+    assert json.loads((tmp_path / "out" / "metrics.json").read_text()) == json.loads(out)
