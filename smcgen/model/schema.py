@@ -80,8 +80,10 @@ _gain = _obj({"k0": _nonneg, "gamma": _pos, "k_max": _pos})
 _seom = _obj({"zeros": {"oneOf": [{"const": "auto"},
                                    {"type": "array", "items": _stable, "minItems": 1}]},
               "shift": {"type": "array", "items": _nonneg, "minItems": 1},
-              "lambda_s": _nonneg, "samples": {"type": "integer", "minimum": 1},
-              "max_iterations": {"type": "integer", "minimum": 1}})
+              # bounded so that the ε-redesign ends: each sample solves a polynomial
+              "lambda_s": _nonneg, "samples": {"type": "integer", "minimum": 1,
+                                               "maximum": 100_000},
+              "max_iterations": {"type": "integer", "minimum": 1, "maximum": 1000}})
 _nfc = _obj({"terms": {"type": "integer", "minimum": 2, "maximum": 15}, "alpha": _numpair,
              "K3": _num, "eta": _nonneg, "momentum": _nonneg, "psi": _pos, "width": _pos,
              "mode": {"enum": ["blend", "nfc_only", "smc_only"]}})

@@ -293,6 +293,15 @@ def _check_compare(ctx: Context, data: dict, name: str, sc: dict, params: dict) 
                             "design_model or remove it")
         if b in ("camacho_2000", "camacho_2003", "pi_blt", "camacho_rojas_2000"):
             _check_fopdt_delay(ctx, data, path, b, params)
+        if b == "roh_oh_1999" and not matrix:
+            design = (data.get("design_model") or {}).get("transfer_function") \
+                or data.get("transfer_function") or {}
+            fopdt = set(design) == {"K", "tau", "theta"}
+            if fopdt or ("num" in design and data.get("identify") != "sopdt"):
+                raise ctx.error(path, "roh_oh_1999 is designed on a SOPDT model, and the "
+                                "design model is " + ("a FOPDT" if fopdt else "not identified "
+                                                      "as SOPDT (identify: sopdt)")
+                                + "; remove it or give a SOPDT design model")
 
 
 def _check_fopdt_delay(ctx: Context, data: dict, path, baseline: str, params: dict) -> None:
