@@ -151,3 +151,23 @@ def test_a_diverging_loop_is_reported_with_null_metrics(tmp_path, capsys):
     met = json.loads(out)["scenarios"]["nominal"]["controller"]
     assert met["ise"] is None and met["tv_u"] is not None
     assert json.loads((tmp_path / "out" / "metrics.json").read_text()) == json.loads(out)
+
+
+def _step_csv(path, scale_u=1.0, scale_y=1.0):
+    import math
+    rows = [(0.1 * k, scale_u * (k >= 5), scale_y * (k >= 10) * (1 - math.exp(-(0.1 * k - 1))))
+            for k in range(200)]
+    path.write_text("t,u,y\n" + "".join(f"{t},{u},{y}\n" for t, u, y in rows))
+    return path
+
+
+@pytest.mark.parametrize("scale_u, scale_y, fragment", [
+    (1e-310, 1.0, "the input does not change"),          # a subnormal step (was IndexError)
+    (1.0, 1e300, "too large to fit in double precision"),  # residual squares overflow
+])
+def test_identify_refuses_unusable_step_data(tmp_path, capsys, scale_u, scale_y, fragment):
+    csv = _step_csv(tmp_path / "step.csv", scale_u, scale_y)
+    rc = main(["identify", str(csv), "--model", "fopdt"])
+    err = capsys.readouterr().err
+    assert rc == 2 and fragment in err and "step.csv" in err, err
+    assert main(["identify", str(_step_csv(tmp_path / "ok.csv")), "--model", "fopdt"]) == 0

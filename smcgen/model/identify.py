@@ -115,6 +115,9 @@ def step_from_data(data: StepResponse):
     y = np.array(next(iter(data.y.values())))
     t = np.array(data.t)
     moved = np.nonzero(np.abs(u - u[0]) > 1e-12 * max(1.0, abs(u[0])))[0]
+    if len(moved) == 0:
+        raise ModelError("the input does not change (by more than 1e-12 of its scale): not a "
+                         "step test; give data with a step in u", None, data.source)
     k0 = int(moved[0])
     du = float(u[-1] - u[0])
     if du == 0:
@@ -128,6 +131,12 @@ def step_from_data(data: StepResponse):
     ys = (y[k0:] - np.mean(y[: max(k0, 1)])) / du
     if np.ptp(ys) == 0:
         raise ModelError("the output does not respond to the step", None, data.source)
+    # the fit squares the response per unit step: keep its squares within double range
+    peak = float(np.max(np.abs(ys)))
+    if not np.isfinite(peak) or peak > 1e150:
+        raise ModelError(f"the response per unit of the input step reaches {peak:.3g}, too "
+                         "large to fit in double precision; give y and u in units of "
+                         "comparable size", None, data.source)
     return ts, ys
 
 
