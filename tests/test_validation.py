@@ -29,7 +29,7 @@ def test_corpus_covers_the_issue():
     for probe in ("nan_equilibrium_tolerance", "inf_adaptive_gain", "override_negative_f_max",
                   "override_negative_delay", "override_unknown_key", "camacho_without_dead_time",
                   "horizon_shorter_than_sample", "seom_zero_at_origin",
-                  "log_of_negative_parameter", "huge_integer"):
+                  "log_of_negative_parameter", "huge_integer", "camacho_delay_line_too_long"):
         assert probe in names
     assert all(f.with_suffix(".expected").is_file() for f in FILES)
 
