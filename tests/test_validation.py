@@ -171,3 +171,22 @@ def test_identify_refuses_unusable_step_data(tmp_path, capsys, scale_u, scale_y,
     err = capsys.readouterr().err
     assert rc == 2 and fragment in err and "step.csv" in err, err
     assert main(["identify", str(_step_csv(tmp_path / "ok.csv")), "--model", "fopdt"]) == 0
+
+
+def test_a_plant_leaving_the_domain_of_its_equations_runs_on_as_nan():
+    # dh/dt = -sqrt(h) - 5 drains the tank below h = 0, where sqrt is undefined: the
+    # Python plant loop goes on with NaN as the compiled runner's C does (was ValueError)
+    import math
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from smcgen.sim.closed_loop import run_closed_loop
+    plant = SimpleNamespace(
+        x0=np.array([1.0]), measured_idx=(0,), disturbances=(), delay=0.0,
+        rhs=lambda x, u: np.array([-math.sqrt(x[0]) - 5.0 + u]),
+        output=lambda x: float(x[0]), measure=None, operating_point=np.array([0.0]),
+        input_op=0.0, output_op=0.0)
+    ctrl = SimpleNamespace(step=lambda y: 0.0, status=0, state={})
+    res = run_closed_loop(plant, ctrl, 0.1, 2.0)
+    assert res.y[0] == 1.0 and np.isnan(res.y[-1])

@@ -87,6 +87,23 @@ def measurement_perturbation(t, ny: int, measurement) -> np.ndarray:
     return pert
 
 
+#: What the plant's equations raise outside their domain (``sqrt`` of a negative level,
+#: ``exp`` overflow, a division by zero) when evaluated with Python's math module.
+_DOMAIN_ERRORS = (ValueError, OverflowError, ZeroDivisionError)
+
+
+def _nan_outside_domain(fn, nan_value):
+    """``fn``, returning ``nan_value`` where the plant's equations are undefined: the
+    state has left their domain and the run continues as NaN, as the compiled runner's
+    C arithmetic does, instead of aborting the simulation."""
+    def safe(*args):
+        try:
+            return fn(*args)
+        except _DOMAIN_ERRORS:
+            return nan_value
+    return safe
+
+
 def _state_value(st, key):
     v = st.get(key, 0.0) if hasattr(st, "get") else 0.0
     return float(np.asarray(v).ravel()[0]) if np.size(v) else 0.0
@@ -120,6 +137,11 @@ def run_closed_loop(plant, controller, ts: float, horizon: float, *, setpoint: f
     D = np.zeros(n_steps)
     K = np.zeros(n_steps)
     x = plant.x0.astype(float).copy()
+    rhs = _nan_outside_domain(plant.rhs, np.full(n, math.nan))
+    output = _nan_outside_domain(plant.output, math.nan)
+    measure = (None if plant.measure is None
+               else _nan_outside_domain(plant.measure, np.full(len(plant.measured_idx) or 1,
+                                                               math.nan)))
     meas_idx = list(plant.measured_idx)
     pert = measurement_perturbation(t, len(meas_idx) or 1, measurement)
     dist = plant.disturbances
@@ -140,15 +162,15 @@ def run_closed_loop(plant, controller, ts: float, horizon: float, *, setpoint: f
     for k in range(n_steps):
         tk = t[k]
         X[k] = x
-        Y[k] = plant.output(x)
+        Y[k] = output(x)
         if u_sequence is not None:
             U[k] = float(u_sequence[k])
         else:
             if not setpoint_sent and tk >= setpoint_at - 1e-12:
                 controller.set_setpoint(plant.output_op + setpoint)
                 setpoint_sent = True
-            if plant.measure is not None:
-                yv = plant.measure(x) + pert[k]
+            if measure is not None:
+                yv = measure(x) + pert[k]
             else:
                 yv = plant.operating_point[meas_idx] + x[meas_idx] + pert[k]
             if record_observer:
@@ -172,6 +194,6 @@ def run_closed_loop(plant, controller, ts: float, horizon: float, *, setpoint: f
         for a, b in zip(pts[:-1], pts[1:]):
             mid = 0.5 * (a + b)
             j = int(math.floor((mid - theta) / ts + 1e-12))
-            x = rk4_interval(plant.rhs, x, applied(j), a, b, dvec(mid), hmax)
+            x = rk4_interval(rhs, x, applied(j), a, b, dvec(mid), hmax)
     return SimResult(t, X, Y, U, R, S, D, K, ts, tuple(u_limits),
                      x_hat=E if record_observer else None)
