@@ -223,6 +223,13 @@ def _check_process_kind(ctx: Context, data: dict, name: str, sc: dict, params: d
                             "function, and a plant must be strictly proper (numerator "
                             "degree below the denominator's); drop the leading numerator "
                             "coefficient or add a lag")
+    for i, row in enumerate(data["transfer_matrix"] if matrix else []):
+        for j, element in enumerate(row):
+            if set(element) != {"K", "tau", "theta"}:
+                raise ctx.error(("transfer_matrix", i, j), f"scenario {name} simulates the "
+                                "matrix, whose elements are integrated as FOPDT "
+                                "{K, tau, theta}; give this element in that form (identify "
+                                "it) or remove the scenarios")
     if matrix and "delay" in plant:
         raise ctx.error(base + ("plant", "delay"), "a transfer matrix has a dead time per "
                         "element; scale them with transfer_matrix_scale: {theta: ...}",
