@@ -10,14 +10,14 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import Enum
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 if TYPE_CHECKING:  # SymPy is imported lazily: loading a cached controller must stay fast
     import sympy as sp
 
 __all__ = [
     "ProcessKind", "TFForm", "UncertainParameter", "TransferFunction", "StateSpace",
-    "ProcessModel", "StepResponse", "freeze",
+    "ProcessModel", "StepResponse", "freeze", "ExprFunction", "RK4Function",
 ]
 
 
@@ -218,6 +218,37 @@ class StateField:
 
 
 @dataclass(frozen=True)
+class ExprFunction:
+    """A numeric function of the law, handed from synthesis to codegen.
+
+    CasADi function ``NAME_<key>(in0, in1, ...)``: one input vector per group of
+    ``inputs`` (SymPy symbols), one output vector holding ``outputs`` (SymPy
+    expressions of those symbols) in order.
+    """
+
+    kind: ClassVar[str] = "expr"   # part of the law hash's canonical form
+    inputs: tuple                  # groups of SymPy symbols
+    outputs: tuple                 # SymPy expressions
+
+
+@dataclass(frozen=True)
+class RK4Function:
+    """``x`` advanced over one sample by ``steps`` RK4 sub-steps of length ``h`` of
+    ``ẋ = rhs(x, u, extra)`` with ``u`` and ``extra`` held (predictor, observer).
+
+    CasADi function ``NAME_<key>(x, u, extra...) -> x_next``.
+    """
+
+    kind: ClassVar[str] = "rk4"    # part of the law hash's canonical form
+    x: tuple                       # state symbols
+    u: Any                         # input symbol
+    extra: tuple                   # further held inputs (e.g. the measurement)
+    rhs: tuple                     # SymPy expressions, one per state
+    steps: int
+    h: float
+
+
+@dataclass(frozen=True)
 class ControllerLaw:
     """The output of the synthesis stage: a scheme's equations and constants, in SymPy.
 
@@ -231,7 +262,7 @@ class ControllerLaw:
     scheme: str
     x: tuple                       # deviation state symbols
     u: sp.Symbol
-    functions: Mapping             # CasADi function name -> (inputs, outputs) of SymPy exprs
+    functions: Mapping             # CasADi function key -> ExprFunction | RK4Function
     constants: Mapping             # name -> float (sample time, gains, limits, ...)
     int_constants: Mapping         # name -> int (sizes, indices)
     arrays: Mapping                # name -> tuple of floats (operating point, ...)

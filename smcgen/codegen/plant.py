@@ -16,7 +16,9 @@ import casadi as ca
 
 from smcgen import __version__
 from smcgen.codegen.casadi_bridge import to_casadi
-from smcgen.codegen.emit import _f, _template, casadi_static
+from smcgen.codegen.ctext import c_float as _f
+from smcgen.codegen.ctext import casadi_static
+from smcgen.codegen.ctext import template as _template
 from smcgen.ir import ControllerLaw
 
 __all__ = ["generate_runner", "generate_matrix_runner", "MAX_DISTURBANCES"]

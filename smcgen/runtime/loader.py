@@ -32,6 +32,15 @@ class StaleLibraryError(SmcgenError):
     """The library does not belong to this model/manifest (hash or version mismatch)."""
 
 
+def _multi_loop(scheme: str) -> bool:
+    """Whether a scheme's NAME_set_setpoint takes a loop index (the registry's flag)."""
+    from smcgen.schemes import REGISTRY, SchemeName
+    try:
+        return REGISTRY[SchemeName(scheme)].multi_loop
+    except ValueError:
+        return False
+
+
 def _struct_type(name: str, fields: list) -> type:
     layout = [(f["name"], ctypes.c_double * int(f["length"])) for f in fields]
     layout += [("head", ctypes.c_int), ("status", ctypes.c_int)]
@@ -90,7 +99,7 @@ class CompiledController:
                                     "another model; recompile")
         self._lib = lib
         self._setpoint = getattr(lib, f"{n}_set_setpoint", None)
-        self._multi = man["scheme"] == "decentralized_smc"
+        self._multi = _multi_loop(man["scheme"])
         if self._setpoint is not None:
             self._setpoint.argtypes = ([ctypes.c_void_p, ctypes.c_int, ctypes.c_double]
                                        if self._multi else [ctypes.c_void_p, ctypes.c_double])

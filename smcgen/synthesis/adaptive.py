@@ -30,7 +30,8 @@ import sympy as sp
 
 from smcgen.analysis.bounds import f_max as compute_f_max
 from smcgen.errors import SynthesisError
-from smcgen.ir import Analysis, ControllerLaw, ProcessKind, StateField, freeze
+from smcgen.ir import (Analysis, ControllerLaw, ExprFunction, ProcessKind, RK4Function,
+                       StateField, freeze)
 from smcgen.synthesis.guards import (K_MIN, check_buffer, check_substeps, default_k_max,
                                      measurement_window)
 from smcgen.synthesis.settings import ADAPTIVE_DEFAULTS, merge_settings
@@ -206,7 +207,7 @@ def assemble(an: Analysis, settings: dict, scheme: str, *, delta, a, b, da, db, 
     use_pred, steps, observer, meas_idx = po.use_pred, po.steps, po.observer, po.meas_idx
     lo, hi = model.input_limits
     substeps = po.substeps
-    functions = {"law": {"kind": "expr", "inputs": [list(x), [E]], "outputs": [delta, a, b]},
+    functions = {"law": ExprFunction(inputs=(tuple(x), (E,)), outputs=(delta, a, b)),
                  **po.functions}
     fields = [*po.pred_fields,
               StateField("k_hat", 1, "adaptive gain k^ (3.22)"),
@@ -255,7 +256,7 @@ class PredictorObserver:
     steps: int                # predictor delay in samples
     substeps: int             # RK4 sub-steps per sample
     nbuf: int                 # ring-buffer length
-    functions: dict           # "pred" and, with an observer, "obs"
+    functions: dict           # "pred" and, with an observer, "obs": RK4Function
     pred_fields: tuple        # xs, xt, ubuf, xhist: first in NAME_state
     obs_fields: tuple         # xo (with an observer): last in NAME_state
     observer: dict | None     # resolved observer settings
@@ -297,8 +298,8 @@ def predictor_observer(an: Analysis, settings: dict, ts: float) -> PredictorObse
     nbuf = check_buffer(max(steps, 1), ts, f"the predictor delay θ̃ = {steps * ts:g}",
                         1 + len(x))
     functions = {
-        "pred": {"kind": "rk4", "x": list(x), "u": ss.u, "extra": [], "rhs": rhs,
-                 "steps": substeps, "h": ts / substeps},
+        "pred": RK4Function(x=tuple(x), u=ss.u, extra=(), rhs=tuple(rhs), steps=substeps,
+                            h=ts / substeps),
     }
     pred_fields = (
         StateField("xs", len(x), "x*: delay-free model prediction (3.20a), deviation units"),
@@ -321,9 +322,9 @@ def predictor_observer(an: Analysis, settings: dict, ts: float) -> PredictorObse
         z = (ym - x[m]) / beta_ob
         sat = sp.Min(sp.Max(z, -1), 1)
         gains = [og.gains[s] for s in ss.states]
-        functions["obs"] = {"kind": "rk4", "x": list(x), "u": ss.u, "extra": [ym],
-                            "rhs": [r + k * sat for r, k in zip(rhs, gains)],
-                            "steps": substeps, "h": ts / substeps}
+        functions["obs"] = RK4Function(x=tuple(x), u=ss.u, extra=(ym,),
+                                       rhs=tuple(r + k * sat for r, k in zip(rhs, gains)),
+                                       steps=substeps, h=ts / substeps)
         init = obs_settings.get("initial") or {}
         xo0 = [float(init.get(s, ss.operating_point[s])) - ss.operating_point[s]
                for s in ss.states]

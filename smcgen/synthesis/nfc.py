@@ -38,7 +38,7 @@ import numpy as np
 import sympy as sp
 
 from smcgen.errors import SynthesisError
-from smcgen.ir import Analysis, ControllerLaw, StateField, freeze
+from smcgen.ir import Analysis, ControllerLaw, ExprFunction, StateField, freeze
 from smcgen.synthesis.adaptive import (
     A_GUARD_FRACTION,
     _number,
@@ -128,8 +128,8 @@ def synthesize_nfc(an: Analysis, overrides: Mapping | None = None) -> Controller
     th3 = rng.uniform(-init, init, size=1)
     centres = np.linspace(-1.0, 1.0, n)
     po = predictor_observer(an, settings, ts)
-    functions = {"law": {"kind": "expr", "inputs": [list(x)],
-                         "outputs": [delta, a, b, cxi, B, A1 * ubar]}, **po.functions}
+    functions = {"law": ExprFunction(inputs=(tuple(x),), outputs=(delta, a, b, cxi, B, A1 * ubar)),
+                 **po.functions}
     nr = n * n
     fields = [*po.pred_fields,
               StateField("w", nr, "NFC rule weights w_p (5.28), p = (j-1) n + l"),

@@ -196,5 +196,5 @@ class NfcReference(NonlinearReferenceBase):
         self._advance(y, valid, cmd)
         self.u_last = cmd
         self.t += c["TS"]
-        self.status = flags
+        self.status = int(flags)
         return cmd + c["UOP"]

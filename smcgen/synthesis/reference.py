@@ -14,15 +14,16 @@ import numpy as np
 import sympy as sp
 
 from smcgen.ir import ControllerLaw
+from smcgen.schemes import SchemeName, Status, get_scheme
 
-__all__ = ["ReferenceController", "LinearReference", "make_reference", "hold_and_clip",
-           "STATUS_BAD_MEASUREMENT",
-           "STATUS_SATURATED",
+__all__ = ["ReferenceController", "LinearReference", "DecentralizedReference",
+           "make_reference", "hold_and_clip", "STATUS_BAD_MEASUREMENT", "STATUS_SATURATED",
            "STATUS_A_GUARD"]
 
-STATUS_BAD_MEASUREMENT = 1   # non-finite/out-of-range measurement or intermediate: held
-STATUS_SATURATED = 2         # command clipped to the input limits
-STATUS_A_GUARD = 4           # |a(x̂)| below its guard: divided by ±guard instead
+# the status bits (defined once, smcgen.schemes.Status), under their former names
+STATUS_BAD_MEASUREMENT = Status.BAD_MEASUREMENT
+STATUS_SATURATED = Status.SATURATED
+STATUS_A_GUARD = Status.A_GUARD
 
 
 def _rk4(rhs, x, u, h, steps):
@@ -69,16 +70,16 @@ class NonlinearReferenceBase:
         self.law = law
         fl = law.functions["law"]
         x = list(law.x)
-        self._law = sp.lambdify(list(fl["inputs"]), list(fl["outputs"]), "math")
+        self._law = sp.lambdify([list(g) for g in fl.inputs], list(fl.outputs), "math")
         pr = law.functions["pred"]
-        rhs = sp.lambdify([x, law.u], list(pr["rhs"]), "math")
+        rhs = sp.lambdify([x, law.u], list(pr.rhs), "math")
         self._rhs = lambda xv, uv: rhs(xv, uv)
-        self._h = float(pr["h"])
-        self._steps = int(pr["steps"])
+        self._h = float(pr.h)
+        self._steps = int(pr.steps)
         self._obs = None
         if "obs" in law.functions:
             ob = law.functions["obs"]
-            self._obs = sp.lambdify([x, law.u, list(ob["extra"])], list(ob["rhs"]), "math")
+            self._obs = sp.lambdify([x, law.u, list(ob.extra)], list(ob.rhs), "math")
         self.c = dict(law.constants)
         self.i = dict(law.int_constants)
         self.xop = list(law.arrays["XOP"])
@@ -175,7 +176,7 @@ class ReferenceController(NonlinearReferenceBase):
         self.t += c["TS"]
         if valid:
             self.delta = delta
-        self.status = flags
+        self.status = int(flags)
         return cmd + c["UOP"]
 
 
@@ -189,7 +190,7 @@ class LinearReference:
         n = self.i["NX"]
         self.phi = [list(law.arrays["PHI"][k * n:(k + 1) * n]) for k in range(n)]
         self.gam = list(law.arrays["GAM"])
-        self.sopdt = law.scheme == "sopdt_smc"
+        self.sopdt = law.scheme == SchemeName.SOPDT
         self.reset()
 
     def reset(self) -> None:
@@ -252,7 +253,7 @@ class LinearReference:
         self.t += c["TS"]
         if valid:
             self.delta = delta
-        self.status = flags
+        self.status = int(flags)
         return cmd + c["UOP"]
 
 
@@ -332,17 +333,11 @@ class DecentralizedReference:
             out[a["PAIR"][i]] = ul[i]
         self.head = (self.head + 1) % dm
         self.t += c["TS"]
-        self.status = flags
+        self.status = int(flags)
         return np.array(out)
 
 
 def make_reference(law: ControllerLaw):
-    """The Python reference controller of ``law``'s scheme."""
-    if law.scheme == "decentralized_smc":
-        return DecentralizedReference(law)
-    if law.scheme in ("sopdt_smc", "fopdt_smc"):
-        return LinearReference(law)
-    if law.scheme == "smc_nfc":
-        from smcgen.synthesis.nfc_reference import NfcReference
-        return NfcReference(law)
-    return ReferenceController(law)
+    """The Python reference controller of ``law``'s scheme (the registry's
+    :meth:`~smcgen.schemes.Scheme.reference_class`)."""
+    return get_scheme(law.scheme).reference_class()(law)

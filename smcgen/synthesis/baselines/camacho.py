@@ -22,6 +22,7 @@ import math
 import numpy as np
 
 from smcgen.errors import SynthesisError
+from smcgen.schemes import Status
 
 __all__ = ["CamachoSMC", "DecentralizedCamacho", "two_point_fopdt"]
 
@@ -99,7 +100,7 @@ class CamachoSMC:
         S = math.copysign(1.0, self.K) * (-dx + self.lam1 * e + self.lam0 * self.integral)
         th = self.theta * self.tau
         u = th / self.K * (X / th + self.lam0 * e) + self.KD * S / (abs(S) + self.dlt)
-        self.status = 2 if (u > self.hi or u < self.lo) else 0
+        self.status = int(Status.SATURATED) if (u > self.hi or u < self.lo) else 0
         u = min(max(u, self.lo), self.hi)
         # advance the internal model (delay-free FOPDT, exact ZOH) and its delay line
         self.hist = self.hist[1:] + [self.ym]

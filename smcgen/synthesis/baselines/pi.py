@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from smcgen.schemes import Status
+
 __all__ = ["BLTTuning", "ultimate_gain_fopdt", "blt_tuning", "PIController"]
 
 
@@ -99,6 +101,6 @@ class PIController:
         # integrate only where the command is not held at a limit (clamping anti-windup)
         free = clipped == u
         self.integral = np.where(free, self.integral + self.ts * e, self.integral)
-        self.status = 0 if np.all(free) else 2
+        self.status = 0 if np.all(free) else int(Status.SATURATED)
         out = clipped + self.u_op
         return float(out[0]) if out.size == 1 else out

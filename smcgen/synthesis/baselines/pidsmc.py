@@ -60,8 +60,8 @@ class PidSmc:
         self._obs = None
         if "obs" in law.functions:
             ob = law.functions["obs"]
-            self._obs = sp.lambdify([x, law.u, list(ob["extra"])], list(ob["rhs"]), "math")
-            self._h, self._steps = float(ob["h"]), int(ob["steps"])
+            self._obs = sp.lambdify([x, law.u, list(ob.extra)], list(ob.rhs), "math")
+            self._h, self._steps = float(ob.h), int(ob.steps)
         self._xo0 = list(law.arrays["XO0"])
         self.reset()
 
@@ -98,6 +98,6 @@ class PidSmc:
             obs = self._obs
             self.xo = _rk4(lambda xv, uv: obs(xv, uv, [ym]), self.xo, u, self._h, self._steps)
         self.u_last = u
-        self.status = flags
+        self.status = int(flags)
         self.state = {"delta": s, "k_hat": self.kp}
         return u + self.u_op

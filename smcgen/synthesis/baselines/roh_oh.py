@@ -17,6 +17,8 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
+from smcgen.schemes import Status
+
 __all__ = ["RohOhSMC"]
 
 
@@ -62,7 +64,7 @@ class RohOhSMC:
         delta = self.c1 * (z1 - self.r) + self.c2 * z2
         u = ((self.a1 * z1 + (self.a2 - self.c1 / self.c2) * z2) / self.b1
              - (self.alpha + self.c2 * dmax) * math.copysign(1.0, delta) / (self.b1 * self.c2))
-        self.status = 2 if (u > self.hi or u < self.lo) else 0
+        self.status = int(Status.SATURATED) if (u > self.hi or u < self.lo) else 0
         u = min(max(u, self.lo), self.hi)
         ud = self.hist[0] if self.steps > 0 else u
         self.hist = (self.hist[1:] + [u]) if self.steps > 0 else self.hist
