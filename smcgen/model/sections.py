@@ -141,17 +141,34 @@ def _check_observer(ctx: Context, data: dict, states: list, obs: dict, path: tup
             raise ctx.error(path + ("initial", k), f"'{k}' is not a state", at_key=True)
 
 
+def _check_seom(ctx: Context, states: list, seom: dict, path: tuple, own: dict) -> None:
+    """The SEOM places n − 1 zeros of the auxiliary output (4.34): ``zeros`` and
+    ``shift`` give one value per zero."""
+    for key in ("zeros", "shift"):
+        values = seom.get(key)
+        if isinstance(values, list) and states and len(values) != len(states) - 1:
+            where = path + (key,) if key in own else path
+            raise ctx.error(where, f"{len(values)} value(s) for the {len(states) - 1} "
+                            f"zeros of y_e ({len(states)} states); give one per zero")
+
+
 def check_references(ctx: Context, data: dict, states: list, params: dict, uncertain: dict):
     ctrl = data.get("controller") or {}
     obs = ctrl.get("observer") or {}
     if obs:
         _check_observer(ctx, data, states, obs, ("controller", "observer"), obs)
+    seom = ctrl.get("seom") or {}
+    if seom:
+        _check_seom(ctx, states, seom, ("controller", "seom"), seom)
     for name, sc in (data.get("scenarios") or {}).items():
         base = ("scenarios", name)
         over = (sc.get("controller") or {}).get("observer")
         if isinstance(over, dict):
             _check_observer(ctx, data, states, {**obs, **over}, base + ("controller",
                                                                         "observer"), over)
+        over = (sc.get("controller") or {}).get("seom")
+        if isinstance(over, dict):
+            _check_seom(ctx, states, {**seom, **over}, base + ("controller", "seom"), over)
         for k in sc.get("initial", {}) or {}:
             if k not in states:
                 raise ctx.error(base + ("initial", k), f"'{k}' is not a state; initial values "
