@@ -34,7 +34,8 @@ from smcgen.ir import (Analysis, ControllerLaw, ExprFunction, ProcessKind, RK4Fu
                        StateField, freeze)
 from smcgen.synthesis.guards import (K_MIN, check_buffer, check_substeps, default_k_max,
                                      measurement_window)
-from smcgen.synthesis.settings import ADAPTIVE_DEFAULTS, merge_settings
+from smcgen.schemes import SchemeName
+from smcgen.synthesis.settings import AdaptiveSettings, merge_settings
 
 __all__ = ["synthesize_adaptive", "sliding_coefficients", "A_GUARD_FRACTION",
            "predictor_observer", "E"]
@@ -84,32 +85,18 @@ def sliding_coefficients(spec: Mapping | None, rho: int) -> tuple:
     return tuple(c) + (1.0,)
 
 
-def _number(settings: dict, path: str, default=None, positive=False):
-    node = settings
-    for part in path.split("."):
-        node = node.get(part) if isinstance(node, dict) else None
-        if node is None:
-            break
-    value = default if node is None else node
-    if value is None:
-        raise SynthesisError(f"controller.{path} is required for this scheme; add it")
-    value = float(value)
-    if positive and not value > 0:
-        raise SynthesisError(f"controller.{path} = {value:g} must be > 0")
-    return value
-
-
 E = sp.Symbol("E_seom", positive=True)   # e^{-λ_s t}, an input of the law (SEOM, 4.11)
 
 
-def _settings(an: Analysis, overrides, scheme: str, defaults=None) -> dict:
+def _settings(an: Analysis, overrides, scheme: SchemeName, cls=AdaptiveSettings):
+    """The typed settings of a nonlinear scheme (``cls``) from the model's controller
+    section and the overrides, with the checks the predictor and observer need."""
     model = an.model
     if model.kind is not ProcessKind.STATE_SPACE:
         raise SynthesisError(f"{scheme} needs a state-space process (dynamics)")
-    settings = merge_settings(ADAPTIVE_DEFAULTS if defaults is None else defaults,
-                              merge_settings(model.controller, overrides))
+    settings = cls.from_mapping(merge_settings(model.controller, overrides))
     ss = model.state_space
-    obs = settings.get("observer")
+    obs = settings.observer
     if obs and obs.get("measured") is None and len(model.measured) != 1:
         raise SynthesisError("controller.observer.measured: name the state the observer uses "
                              f"(one of {', '.join(model.measured)})")
@@ -128,24 +115,24 @@ def _settings(an: Analysis, overrides, scheme: str, defaults=None) -> dict:
 
 def synthesize_adaptive(an: Analysis, overrides: Mapping | None = None) -> ControllerLaw:
     """Build the ``adaptive_smc`` ControllerLaw; see the module docstring."""
-    settings = _settings(an, overrides, "adaptive_smc")
+    settings = _settings(an, overrides, SchemeName.ADAPTIVE)
     if not an.minimum_phase or an.normal_form is None:
         raise SynthesisError("the output is not minimum phase (or its normal form is unknown): "
                              "adaptive_smc would destabilize the zero dynamics; use seom_smc")
     model = an.model
     nominal = model.nominal_values()
     rho = an.relative_degree
-    c = sliding_coefficients(settings.get("sliding"), rho)
+    c = sliding_coefficients(settings.sliding, rho)
     xi = [sp.sympify(e).xreplace(nominal) for e in an.lie[:rho]]
     nf = an.normal_form
-    return assemble(an, settings, "adaptive_smc",
+    return assemble(an, settings, SchemeName.ADAPTIVE,
                     delta=sp.Add(*[ci * e for ci, e in zip(c, xi)]),
                     a=sp.sympify(nf.a).xreplace(nominal), b=sp.sympify(nf.b).xreplace(nominal),
                     da=nf.da, db=nf.db, c=c, lambda_s=0.0, b_min_auto=an.b_min)
 
 
-def assemble(an: Analysis, settings: dict, scheme: str, *, delta, a, b, da, db, c, lambda_s,
-             b_min_auto, extra_settings=None) -> ControllerLaw:
+def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, *, delta, a, b,
+             da, db, c, lambda_s, b_min_auto, extra_settings=None) -> ControllerLaw:
     """The ControllerLaw of the ch. 3 law (3.22)-(3.23) on the given δ, a, b.
 
     Shared by ``adaptive_smc`` (output h) and ``seom_smc`` (output h_s, where a, b and δ
@@ -154,18 +141,14 @@ def assemble(an: Analysis, settings: dict, scheme: str, *, delta, a, b, da, db, 
     model = an.model
     ss = model.state_space
     x = ss.x
-    ts = _number(settings, "sample_time", positive=True)
-    beta = _number(settings, "beta", positive=True)
-    k0 = _number(settings, "gain.k0")
-    gamma = _number(settings, "gain.gamma", positive=True)
-    if k0 < 0:
-        raise SynthesisError("controller.gain.k0 must be >= 0 (3.22)")
-    k_max = (default_k_max(k0, ts) if (settings.get("gain") or {}).get("k_max") is None
-             else _number(settings, "gain.k_max", positive=True))
+    ts, beta = float(settings.sample_time), float(settings.beta)
+    k0, gamma = float(settings.gain.k0), float(settings.gain.gamma)
+    k_max = (default_k_max(k0, ts) if settings.gain.k_max is None
+             else float(settings.gain.k_max))
     if k_max < k0:
         raise SynthesisError(f"controller.gain.k_max = {k_max:g} is below k0 = {k0:g}; the "
                              "adaptive gain is projected onto [0, k_max]: raise k_max")
-    bounds = settings.get("bounds")
+    bounds = settings.bounds
     bounds = {"f_max": "auto", "b_min": "auto"} if bounds in (None, "auto") else dict(bounds)
     notes = []
     nominal = model.nominal_values()
@@ -217,7 +200,7 @@ def assemble(an: Analysis, settings: dict, scheme: str, *, delta, a, b, da, db, 
               *po.obs_fields]
     measured_names = po.measured_names
     resolved = {
-        "scheme": scheme, "sample_time": ts, "sliding": {"c": list(c)}, "beta": beta,
+        "scheme": scheme.value, "sample_time": ts, "sliding": {"c": list(c)}, "beta": beta,
         "gain": {"k0": k0, "gamma": gamma, "k_max": k_max}, "bounds": {"f_max": f_max, "b_min": b_min},
         "predictor": ({"delay": steps * ts, "samples": steps} if use_pred else None),
         "observer": observer, "input_limits": [lo, hi], "a_guard": a_guard,
@@ -225,7 +208,7 @@ def assemble(an: Analysis, settings: dict, scheme: str, *, delta, a, b, da, db, 
         **(extra_settings or {}),
     }
     return ControllerLaw(
-        name=model.name, scheme=scheme, x=tuple(x), u=ss.u, functions=freeze(functions),
+        name=model.name, scheme=scheme.value, x=tuple(x), u=ss.u, functions=freeze(functions),
         constants=freeze({"TS": ts, "BETA": beta, "K0": k0, "GAMMA": gamma, "FMAX": f_max,
                           "BMIN": b_min, "ULO": float(lo), "UHI": float(hi),
                           "UOP": float(ss.operating_point[ss.input]), "AGUARD": a_guard,
@@ -265,7 +248,7 @@ class PredictorObserver:
     arrays: dict              # XOP, YLO, YHI, MEAS_IDX, XO0
 
 
-def predictor_observer(an: Analysis, settings: dict, ts: float) -> PredictorObserver:
+def predictor_observer(an: Analysis, settings, ts: float) -> PredictorObserver:
     """Predictor and observer of a nonlinear scheme from its resolved settings.
 
     ``functions`` holds ``pred`` (RK4 of the nominal model over one sample) and, with an
@@ -275,7 +258,7 @@ def predictor_observer(an: Analysis, settings: dict, ts: float) -> PredictorObse
     ss = model.state_space
     x = ss.x
     nominal = model.nominal_values()
-    pred = settings.get("predictor")     # model-format §3: absent or null = no predictor
+    pred = settings.predictor            # model-format §3: absent or null = no predictor
     use_pred = pred is not None
     steps = 0
     if use_pred:
@@ -290,7 +273,7 @@ def predictor_observer(an: Analysis, settings: dict, ts: float) -> PredictorObse
     lam = max(abs(complex(p)) for p in an.linearization.poles) if len(x) else 0.0
     substeps = check_substeps(max(1, math.ceil(ts * lam / RK4_STEP_BOUND)), ts, lam)
     op = [ss.operating_point[s] for s in ss.states]
-    obs_settings = settings.get("observer")
+    obs_settings = settings.observer
     measured_names = list(model.measured)
     if obs_settings:
         measured_names = [obs_settings.get("measured") or model.measured[0]]

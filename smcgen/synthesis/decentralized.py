@@ -22,12 +22,10 @@ from scipy.linalg import expm
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw, ProcessKind, StateField, freeze
 from smcgen.synthesis.guards import check_buffer, output_window
-from smcgen.synthesis.settings import merge_settings
+from smcgen.schemes import SchemeName
+from smcgen.synthesis.settings import DecentralizedSettings, merge_settings
 
 __all__ = ["synthesize_decentralized"]
-
-DEFAULTS = {"alpha": 0.1, "beta": 0.4, "delta": 0.25, "decoupler": "inverted",
-            "pairing": "auto"}
 
 
 def synthesize_decentralized(an: Analysis, overrides: Mapping | None = None) -> ControllerLaw:
@@ -35,26 +33,23 @@ def synthesize_decentralized(an: Analysis, overrides: Mapping | None = None) -> 
     model = an.model
     if model.kind is not ProcessKind.TRANSFER_MATRIX:
         raise SynthesisError("decentralized_smc needs a transfer_matrix process")
-    settings = merge_settings(DEFAULTS, merge_settings(model.controller, overrides))
+    settings = DecentralizedSettings.from_mapping(merge_settings(model.controller, overrides))
     ma = an.matrix
     n = len(ma.gains)
-    if settings["pairing"] == "auto":
+    if settings.pairing == "auto":
         pairing = list(ma.pairing)
     else:
-        pairing = [int(v) - 1 for v in settings["pairing"]]
+        pairing = [int(v) - 1 for v in settings.pairing]
         if sorted(pairing) != list(range(n)):
-            raise SynthesisError(f"pairing {settings['pairing']} is not a permutation of the "
-                                 f"{n} inputs (1-based)")
+            raise SynthesisError(f"pairing {list(settings.pairing)} is not a permutation of "
+                                 f"the {n} inputs (1-based)")
     for i in range(n):
         if ma.elements[i][pairing[i]].form != "fopdt":
             raise SynthesisError("decentralized_smc implements FOPDT diagonal elements (the "
                                  "thesis case); identify FOPDT models first")
-    ts = settings.get("sample_time")
-    if ts is None or not float(ts) > 0:
-        raise SynthesisError("controller.sample_time is required and must be > 0")
-    ts = float(ts)
+    ts = float(settings.sample_time)          # > 0: checked by DecentralizedSettings
     K = np.array(ma.gains)[:, pairing]
-    dec = settings["decoupler"]
+    dec = settings.decoupler
     Doff = np.zeros((n, n))
     for i in range(n):
         for j in range(n):
@@ -66,7 +61,7 @@ def synthesize_decentralized(an: Analysis, overrides: Mapping | None = None) -> 
         M = np.eye(n) + Doff
     else:
         M = np.eye(n)
-    sliding = settings.get("sliding") or {}
+    sliding = settings.sliding or {}
     if "c" not in sliding or len(sliding["c"]) != 2:
         raise SynthesisError("decentralized_smc needs sliding: {c: [c1, c2]} (per loop)")
     c1, c2 = (float(v) for v in sliding["c"])
@@ -74,8 +69,8 @@ def synthesize_decentralized(an: Analysis, overrides: Mapping | None = None) -> 
         raise SynthesisError("sliding coefficients need c2 > 0 and c1 >= 0")
     lims = model.input_limits or (-1e12, 1e12)
     ubar = max(abs(lims[0]), abs(lims[1]))
-    w_max = settings.get("w_max")
-    deltas = settings["delta"]
+    w_max = settings.w_max
+    deltas = settings.delta
     deltas = [float(deltas)] * 2 if not isinstance(deltas, (list, tuple)) else \
         [float(v) for v in deltas]
     a, b, phi, gam, delays = [], [], [], [], []
@@ -87,9 +82,9 @@ def synthesize_decentralized(an: Analysis, overrides: Mapping | None = None) -> 
         b.append(bi)
         phi.append(E[0, 0])
         gam.append(E[0, 1])
-        pred = settings.get("predictor", {})
-        theta = p["theta"] if pred is not None else 0.0
-        delays.append(int(round(theta / ts)))
+        # each loop predicts with its element's delay: a null ``predictor`` was always
+        # dropped by the settings merge, so it never turned the predictors off
+        delays.append(int(round(p["theta"] / ts)))
     dmax = check_buffer(max(max(delays), 1), ts, f"the longest loop delay {max(delays) * ts:g}",
                         n)
     # the window of output i: 10x the largest steady deviation the inputs can reach (guards)
@@ -106,18 +101,18 @@ def synthesize_decentralized(an: Analysis, overrides: Mapping | None = None) -> 
         StateField("t", 1, f"time since NAME_init, {model.time_unit}"),
         StateField("delta", n, "sliding variable of each loop"),
     )
-    constants = {"TS": ts, "ALPHA": float(settings["alpha"]), "BETA": float(settings["beta"]),
+    constants = {"TS": ts, "ALPHA": float(settings.alpha), "BETA": float(settings.beta),
                  "C1": c1, "C2": c2, "UBAR": ubar, "ULO": float(lims[0]), "UHI": float(lims[1]),
                  "D1": deltas[0], "D2": deltas[1], "WMAX": float(w_max if w_max is not None
                                                                  else -1.0)}
-    resolved = {"scheme": "decentralized_smc", "sample_time": ts, "pairing": [p + 1 for p in
-                                                                           pairing],
+    resolved = {"scheme": SchemeName.DECENTRALIZED.value, "sample_time": ts,
+                "pairing": [p + 1 for p in pairing],
                 "decoupler": dec, "decoupling_matrix": M.tolist(), "sliding": {"c": [c1, c2]},
                 "alpha": constants["ALPHA"], "beta": constants["BETA"], "w_max": w_max,
                 "delays": [d * ts for d in delays], "input_limits": list(lims),
                 "title": model.title, "time_unit": model.time_unit}
     return ControllerLaw(
-        name=model.name, scheme="decentralized_smc", x=(), u=None, functions=freeze({}),
+        name=model.name, scheme=SchemeName.DECENTRALIZED.value, x=(), u=None, functions=freeze({}),
         constants=freeze(constants),
         int_constants=freeze({"NX": n, "NY": n, "NU": n, "NBUF": dmax, "NLOOP": n}),
         arrays=freeze({"AA": tuple(a), "BB": tuple(b), "PHI": tuple(phi), "GAM": tuple(gam),

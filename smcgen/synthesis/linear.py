@@ -28,12 +28,10 @@ from scipy.linalg import expm
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw, ProcessKind, StateField, freeze
 from smcgen.synthesis.guards import check_buffer, output_window
-from smcgen.synthesis.settings import merge_settings
+from smcgen.schemes import SchemeName
+from smcgen.synthesis.settings import LinearSettings, merge_settings
 
-__all__ = ["synthesize_linear", "design_parameters", "LINEAR_DEFAULTS"]
-
-#: Thesis ch. 2 defaults (§3.6 of the SPEC: α = 0.1, β = 0.4, Δ = ±25 %).
-LINEAR_DEFAULTS = {"alpha": 0.1, "beta": 0.4, "delta": 0.25}
+__all__ = ["synthesize_linear", "design_parameters"]
 
 
 def design_parameters(an: Analysis, scheme: str) -> dict:
@@ -74,34 +72,30 @@ def _zoh(A: np.ndarray, B: np.ndarray, ts: float):
 def synthesize_linear(an: Analysis, overrides: Mapping | None = None) -> ControllerLaw:
     """Build the ``sopdt_smc`` / ``fopdt_smc`` ControllerLaw; see the module docstring."""
     model = an.model
-    settings = merge_settings(LINEAR_DEFAULTS, merge_settings(model.controller, overrides))
-    scheme = settings["scheme"]
+    settings = LinearSettings.from_mapping(merge_settings(model.controller, overrides))
+    scheme = SchemeName(settings.scheme)
+    sopdt = scheme is SchemeName.SOPDT
     if model.kind is ProcessKind.TRANSFER_MATRIX:
         raise SynthesisError(f"{scheme} is SISO; use decentralized_smc for a transfer matrix")
     p = design_parameters(an, scheme)
-    if scheme == "sopdt_smc" and "zeta" not in p:
+    if sopdt and "zeta" not in p:
         raise SynthesisError("sopdt_smc needs a SOPDT model; the design model is FOPDT "
                              "(use fopdt_smc)")
-    if scheme == "fopdt_smc" and "zeta" in p:
+    if not sopdt and "zeta" in p:
         raise SynthesisError("fopdt_smc needs a FOPDT model; the design model is SOPDT "
                              "(use sopdt_smc)")
     if model.input_limits is None:
         raise SynthesisError("input_limits are required (2.19): ū bounds the uncertainty term")
-    ts = settings.get("sample_time")
-    if ts is None or not float(ts) > 0:
-        raise SynthesisError("controller.sample_time is required and must be > 0")
-    ts = float(ts)
-    alpha, beta = float(settings["alpha"]), float(settings["beta"])
-    if not beta > 0:
-        raise SynthesisError("controller.beta must be > 0")
-    nd = 3 if scheme == "sopdt_smc" else 2
-    delta = settings["delta"]
+    ts = float(settings.sample_time)          # > 0, beta > 0: checked by LinearSettings
+    alpha, beta = float(settings.alpha), float(settings.beta)
+    nd = 3 if sopdt else 2
+    delta = settings.delta
     deltas = [float(delta)] * nd if not isinstance(delta, (list, tuple)) else \
         [float(v) for v in delta]
     if len(deltas) != nd:
         raise SynthesisError(f"controller.delta needs {nd} values (Δ1..Δ{nd}) or one number")
-    sliding = settings.get("sliding") or {}
-    if scheme == "sopdt_smc":
+    sliding = settings.sliding or {}
+    if sopdt:
         if "Q" in sliding:
             from smcgen.analysis.tf import optimal_sliding_coefficients
             c1, c2 = optimal_sliding_coefficients(sliding["Q"])
@@ -116,7 +110,7 @@ def synthesize_linear(an: Analysis, overrides: Mapping | None = None) -> Control
     if not c2 > 0 or c1 < 0:
         raise SynthesisError(f"sliding coefficients c = ({c1:g}, {c2:g}) need c2 > 0 and "
                              "c1 >= 0 for a stable sliding surface")
-    pred = settings.get("predictor")
+    pred = settings.predictor
     theta = float(pred.get("delay", p["theta"])) if pred is not None else 0.0
     steps = round(theta / ts)
     # a delay given by the user must be a whole number of samples; the design model's
@@ -127,7 +121,7 @@ def synthesize_linear(an: Analysis, overrides: Mapping | None = None) -> Control
     lo, hi = model.input_limits
     ubar = max(abs(lo), abs(hi))
     K, tau = float(p["K"]), float(p["tau"])
-    if scheme == "sopdt_smc":
+    if sopdt:
         zeta = float(p["zeta"])
         a1, a2, b1 = 1 / tau ** 2, 2 * zeta / tau, K / tau ** 2
         A = np.array([[0.0, 1.0], [-a1, -a2]])
@@ -159,7 +153,7 @@ def synthesize_linear(an: Analysis, overrides: Mapping | None = None) -> Control
         StateField("delta", 1, "sliding variable of the last step, for monitoring"),
     ]
     resolved = {
-        "scheme": scheme, "sample_time": ts, "sliding": {"c": [c1, c2]}, "alpha": alpha,
+        "scheme": scheme.value, "sample_time": ts, "sliding": {"c": [c1, c2]}, "alpha": alpha,
         "beta": beta, "delta": deltas, "predictor": ({"delay": steps * ts, "samples": steps}
                                                      if pred is not None else None),
         "design_model": {k: v for k, v in p.items()}, "input_limits": [lo, hi],
@@ -169,7 +163,7 @@ def synthesize_linear(an: Analysis, overrides: Mapping | None = None) -> Control
                  "ULO": float(lo), "UHI": float(hi), "UOP": u_op, "YOP": y_op,
                  **{f"D{i + 1}": d for i, d in enumerate(deltas)}, **consts}
     return ControllerLaw(
-        name=model.name, scheme=scheme, x=(), u=None, functions=freeze({}),
+        name=model.name, scheme=scheme.value, x=(), u=None, functions=freeze({}),
         constants=freeze(constants),
         int_constants=freeze({"NX": n, "NY": 1, "NU": 1, "NBUF": nbuf, "DELAY_STEPS": steps,
                               "USE_PRED": int(pred is not None)}),

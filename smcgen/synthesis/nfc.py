@@ -39,14 +39,14 @@ import sympy as sp
 
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw, ExprFunction, StateField, freeze
+from smcgen.schemes import SchemeName
 from smcgen.synthesis.adaptive import (
     A_GUARD_FRACTION,
-    _number,
     _settings,
     predictor_observer,
     sliding_coefficients,
 )
-from smcgen.synthesis.settings import NFC_DEFAULTS
+from smcgen.synthesis.settings import NfcSettings
 
 __all__ = ["synthesize_nfc", "table_5_1_weights", "MODES"]
 
@@ -78,7 +78,7 @@ def table_5_1_weights(n: int) -> np.ndarray:
 
 def synthesize_nfc(an: Analysis, overrides: Mapping | None = None) -> ControllerLaw:
     """Build the ``smc_nfc`` ControllerLaw; see the module docstring."""
-    settings = _settings(an, overrides, "smc_nfc", NFC_DEFAULTS)
+    settings = _settings(an, overrides, SchemeName.NFC, NfcSettings)
     if not an.minimum_phase or an.normal_form is None:
         raise SynthesisError("the output is not minimum phase (or its normal form is unknown): "
                              "smc_nfc needs stable zero dynamics (5.66)")
@@ -87,19 +87,18 @@ def synthesize_nfc(an: Analysis, overrides: Mapping | None = None) -> Controller
     x = ss.x
     nominal = model.nominal_values()
     rho = an.relative_degree
-    c = sliding_coefficients(settings.get("sliding"), rho)
+    c = sliding_coefficients(settings.sliding, rho)
     xi = [sp.sympify(e).xreplace(nominal) for e in an.lie[:rho]]
     nf = an.normal_form
     a = sp.sympify(nf.a).xreplace(nominal)
     b = sp.sympify(nf.b).xreplace(nominal)
     delta = sp.Add(*[ci * e for ci, e in zip(c, xi)])
     cxi = sp.Add(*[c[i] * xi[i + 1] for i in range(rho - 1)]) if rho > 1 else sp.S.Zero
-    ts = _number(settings, "sample_time", positive=True)
-    gamma = _number(settings, "gamma")
+    ts, gamma = float(settings.sample_time), float(settings.gamma)
     if gamma <= 0:
         raise SynthesisError("controller.gamma must be > 0: the reaching condition "
                              "δδ̇ ≤ −γ|δ| (Appendix C)")
-    bounds = settings.get("bounds", "auto")
+    bounds = settings.bounds
     if bounds not in (None, "auto"):
         raise SynthesisError("smc_nfc takes its bounds B(x), A(x) from the uncertainty "
                              "section (5.15)-(5.16): write 'bounds: auto' or leave it out")
@@ -111,11 +110,11 @@ def synthesize_nfc(an: Analysis, overrides: Mapping | None = None) -> Controller
         raise SynthesisError("a(0) = L_g L_f^{ρ-1} h(0) = 0: the law (5.18) is singular at the "
                              "operating point")
     a_guard = A_GUARD_FRACTION * abs(a_op)
-    nfc = settings["nfc"]
-    est = settings["estimator"]
+    nfc = settings.nfc.as_dict()          # numbers as written: they go into the manifest
+    est = settings.estimator.as_dict()
     n = int(nfc["terms"])
     alpha = [float(v) for v in nfc["alpha"]]
-    mode = nfc.get("mode", "blend")
+    mode = nfc["mode"]
     if mode not in MODES:
         raise SynthesisError(f"nfc.mode '{mode}' is not one of {', '.join(MODES)}")
     q, m2 = int(est["q"]), int(est["hidden"])
@@ -163,7 +162,8 @@ def synthesize_nfc(an: Analysis, overrides: Mapping | None = None) -> Controller
               StateField("k", 1, "samples since NAME_init"),
               *po.obs_fields]
     resolved = {
-        "scheme": "smc_nfc", "sample_time": ts, "sliding": {"c": list(c)}, "gamma": gamma,
+        "scheme": SchemeName.NFC.value, "sample_time": ts, "sliding": {"c": list(c)},
+        "gamma": gamma,
         "bounds": {"B": str(B), "A": f"({A1}) * {ubar:g}"},
         "predictor": ({"delay": po.steps * ts, "samples": po.steps} if po.use_pred else None),
         "observer": po.observer, "input_limits": [lo, hi],
@@ -177,7 +177,8 @@ def synthesize_nfc(an: Analysis, overrides: Mapping | None = None) -> Controller
     notes = [f"B(x) = {B}, A(x) = ({A1})·{ubar:g} over the corners of the uncertain box "
              "(5.15)-(5.16)"]
     return ControllerLaw(
-        name=model.name, scheme="smc_nfc", x=tuple(x), u=ss.u, functions=freeze(functions),
+        name=model.name, scheme=SchemeName.NFC.value, x=tuple(x), u=ss.u,
+        functions=freeze(functions),
         constants=freeze({
             "TS": ts, "GAMMA": gamma, "PSI": float(nfc["psi"]), "K3": float(nfc["K3"]),
             "ALPHA1": alpha[0], "ALPHA2": alpha[1], "ETA_R": float(nfc["eta"]),

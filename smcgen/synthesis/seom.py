@@ -27,15 +27,17 @@ from smcgen.analysis.lie import lie_derivative
 from smcgen.analysis.seom import DEFAULT_LAMBDA_S
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw
+from smcgen.schemes import SchemeName
 from smcgen.symbolic import Undecidable, vanishes
 from smcgen.synthesis.adaptive import E, _settings, assemble, sliding_coefficients
+from smcgen.synthesis.settings import SeomSettings
 
 __all__ = ["synthesize_seom"]
 
 
 def synthesize_seom(an: Analysis, overrides: Mapping | None = None) -> ControllerLaw:
     """Build the ``seom_smc`` ControllerLaw; see the module docstring."""
-    settings = _settings(an, overrides, "seom_smc")
+    settings = _settings(an, overrides, SchemeName.SEOM, SeomSettings)
     se = an.seom
     if se is None or se.epsilon is None:
         raise SynthesisError("seom_smc needs the zero assignment of the analysis (ε); "
@@ -58,9 +60,8 @@ def synthesize_seom(an: Analysis, overrides: Mapping | None = None) -> Controlle
     df = [sp.sympify(e).xreplace(fixed) for e in ss.df]
     dg = [sp.sympify(e).xreplace(fixed) for e in ss.dg]
     h = sp.sympify(ss.h).xreplace(nominal)
-    lam = float((settings.get("seom") or {}).get("lambda_s", DEFAULT_LAMBDA_S))
-    if lam < 0:
-        raise SynthesisError("seom.lambda_s must be >= 0")
+    lam = float(DEFAULT_LAMBDA_S if settings.seom.lambda_s is None
+                else settings.seom.lambda_s)   # >= 0: checked by SeomSettings
     extra = sp.Add(*[e * p for e, p in zip(se.epsilon, se.psi)])     # h_e − h
     he = h + extra
     lg_he = lie_derivative(he, g, x)
@@ -71,7 +72,7 @@ def synthesize_seom(an: Analysis, overrides: Mapping | None = None) -> Controlle
     if not rel1:
         raise SynthesisError("the auxiliary output h_e has relative degree > 1; seom_smc "
                              "implements the relative-degree-1 case of the thesis")
-    c = sliding_coefficients(settings.get("sliding"), 1)
+    c = sliding_coefficients(settings.sliding, 1)
     hs = h + E * extra
     lg_h = lie_derivative(h, g, x)
     lf_h = lie_derivative(h, f, x)
@@ -90,6 +91,6 @@ def synthesize_seom(an: Analysis, overrides: Mapping | None = None) -> Controlle
     seom_info = {"epsilon": list(se.epsilon), "lambda_s": lam,
                  "desired_zeros": [[complex(z).real, complex(z).imag] for z in se.desired_zeros],
                  "singular_time": se.singular_time, "margin_lost_time": se.margin_lost_time}
-    law = assemble(an, settings, "seom_smc", delta=c[0] * hs, a=a, b=b, da=da, db=db, c=c,
+    law = assemble(an, settings, SchemeName.SEOM, delta=c[0] * hs, a=a, b=b, da=da, db=db, c=c,
                    lambda_s=lam, b_min_auto=bmin_auto, extra_settings={"seom": seom_info})
     return law

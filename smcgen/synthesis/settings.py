@@ -1,34 +1,25 @@
-"""Controller settings: the model's controller section merged with overrides, defaults filled.
+"""Controller settings: the model's section merged with overrides, typed, defaults filled.
 
 A scenario's ``controller:`` overrides (model-format §4) are merged key by key
-into the model's section; a ``null`` removes a setting (``predictor: null``
-runs without predictor). Defaults are documented here and in
-docs/decisions.md; ``smcgen analyze`` prints the values used.
+into the model's section (:func:`merge_settings`); a ``null`` removes a setting
+(``predictor: null`` runs without predictor). The merged section becomes the
+scheme's frozen settings dataclass (``AdaptiveSettings.from_mapping(section)``),
+whose fields carry the defaults, units, documentation and JSON schema;
+``smcgen analyze`` prints the values used.
 """
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Mapping
+from dataclasses import MISSING, dataclass, field, fields
 
-from smcgen.ir import thaw
+from smcgen.errors import SynthesisError
+from smcgen.ir import freeze, thaw
 
-__all__ = ["merge_settings", "ADAPTIVE_DEFAULTS", "NFC_DEFAULTS"]
-
-#: Defaults of ``adaptive_smc`` (thesis ch. 3 values).
-ADAPTIVE_DEFAULTS = {
-    "beta": 0.05,                       # boundary layer (3.19), Fig. 3.2
-    "gain": {"k0": 1.0, "gamma": 1.0},  # k̂(0), γ̃ (3.15)
-}
-
-#: Defaults of ``smc_nfc`` (thesis §5.4 values).
-NFC_DEFAULTS = {
-    "gamma": 50.0,                      # reaching margin of (5.18)
-    "bounds": "auto",                   # B(x), A(x) from the uncertainty (5.15)-(5.16)
-    "nfc": {"terms": 7, "alpha": [1.0, 0.01], "K3": 0.5, "eta": 0.5, "momentum": 0.0,
-            "psi": 3.0, "width": 0.25, "mode": "blend"},        # §5.4, Table 5.1, (5.49)
-    "estimator": {"q": 2, "hidden": 5, "eta": 0.3, "momentum": 0.01, "init": 0.01,
-                  "seed": 1},                                    # MNN 4-5-1, §5.4
-}
+__all__ = ["merge_settings", "Settings", "setting", "GainSettings", "SeomOptions",
+           "AdaptiveSettings", "SeomSettings", "NfcNetwork", "EstimatorSettings",
+           "NfcSettings", "LinearSettings", "DecentralizedSettings"]
 
 
 #: Settings whose forms exclude each other (``sliding: {c}`` or ``{Q}``): an override
@@ -60,3 +51,329 @@ def merge_settings(base: Mapping | None, overrides: Mapping | None,
         else:
             out[k] = copy.deepcopy(v)
     return out
+
+
+# --- typed settings --------------------------------------------------------------------
+# One frozen dataclass per scheme (the registry, smcgen.schemes, names each scheme's).
+# A field's metadata carries its unit, its documentation, the JSON-schema fragment of the
+# model file (model-format §3) and the check ``from_mapping`` applies; nested sections
+# (``gain``, ``nfc``, ``estimator``, ``seom``) are dataclasses of their own. Numbers are
+# kept as written (an int stays an int): the resolved settings of a law, and so its law
+# hash and manifest, are built from them exactly as from the dicts before. Sections of
+# several forms (``sliding``, ``bounds``, ``predictor``, ``observer``) stay read-only
+# mappings, validated by the model loader's schema and read by the synthesis.
+
+_num = {"type": "number"}
+_pos = {"type": "number", "exclusiveMinimum": 0}
+_nonneg = {"type": "number", "minimum": 0}
+_numexpr = {"type": ["number", "string"]}
+_numpair = {"type": "array", "items": _num, "minItems": 2, "maxItems": 2}
+_stable = {"type": "number", "exclusiveMaximum": 0}
+_NAME = r"^[A-Za-z][A-Za-z0-9_]*$"
+
+
+def _obj(props: dict, required: tuple = ()) -> dict:
+    return {"type": "object", "properties": props, "required": list(required),
+            "additionalProperties": False}
+
+
+_SLIDING = {"type": "object", "additionalProperties": False, "maxProperties": 1,
+            "minProperties": 1,
+            "properties": {
+                "c": {"type": "array", "items": _num, "minItems": 1},
+                "Q": {"type": "array", "minItems": 2, "maxItems": 2,
+                      "items": {"type": "array", "items": _num, "minItems": 2, "maxItems": 2}}}}
+_BOUNDS = {"oneOf": [{"const": "auto"},
+                     _obj({"f_max": {"oneOf": [_nonneg, {"const": "auto"}]},
+                           "b_min": {"oneOf": [_num, {"const": "auto"}]}})]}
+_PREDICTOR = {"oneOf": [{"type": "null"}, _obj({"delay": _nonneg})]}
+_OBSERVER = {"oneOf": [{"type": "null"}, _obj({
+    "measured": {"type": "string", "pattern": _NAME},
+    "poles": {"type": "array", "items": _stable, "minItems": 1},
+    "switching_gain": _pos, "boundary_layer": _pos,
+    "initial": {"type": "object", "propertyNames": {"pattern": _NAME},
+                "additionalProperties": _numexpr, "minProperties": 0}},
+    ("poles", "switching_gain", "boundary_layer"))]}
+_DELTA = {"oneOf": [_nonneg, {"type": "array", "items": _nonneg, "minItems": 1}]}
+
+
+def _positive(path: str, v) -> None:
+    if not v > 0:
+        raise SynthesisError(f"{path} = {v:g} must be > 0")
+
+
+def _nonnegative(path: str, v) -> None:
+    if not v >= 0:
+        raise SynthesisError(f"{path} = {v:g} must be >= 0")
+
+
+def _number(path: str, v) -> None:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise SynthesisError(f"{path} = {v!r} must be a finite number")
+
+
+def setting(default=MISSING, *, schema: dict, doc: str, unit: str = "", check=None,
+            nested=None):
+    """A settings field: its default (none: required), JSON schema, documentation,
+    unit, the check of ``from_mapping`` and, for a section, its dataclass."""
+    meta = {"schema": schema, "doc": doc, "unit": unit, "check": check, "nested": nested}
+    if nested is not None:
+        return field(default_factory=nested, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+class Settings:
+    """Mixin of the settings dataclasses: construction from a controller section,
+    the JSON schema of the model file, the documentation of each field."""
+
+    @classmethod
+    def from_mapping(cls, section: Mapping | None, path: str = "controller"):
+        """The settings of a (merged) controller section, checked; defaults filled.
+
+        A missing or null value takes the default; a required one (no default) is an
+        error, as is a key that is not a setting of the scheme.
+        """
+        section = dict(section or {})
+        names = [f.name for f in fields(cls)]
+        unknown = sorted(set(section) - set(names))
+        if unknown:
+            raise SynthesisError(f"{path}.{unknown[0]} is not a setting here (settings: "
+                                 f"{', '.join(names)})")
+        values = {}
+        for f in fields(cls):
+            where, raw = f"{path}.{f.name}", section.get(f.name)
+            nested, check = f.metadata["nested"], f.metadata["check"]
+            if nested is not None:
+                if raw is not None and not isinstance(raw, Mapping):
+                    raise SynthesisError(f"{where} must be a mapping, not {raw!r}")
+                values[f.name] = nested.from_mapping(raw, where)
+                continue
+            if raw is None:
+                if f.default is MISSING:
+                    raise SynthesisError(f"{where} is required for this scheme; add it")
+                values[f.name] = f.default
+                continue
+            if check is not None:
+                check(where, raw)
+            values[f.name] = freeze(raw)
+        return cls(**values)
+
+    @classmethod
+    def json_schema(cls) -> dict:
+        """Property name -> JSON schema of the scheme's own settings (model-format §3;
+        ``scheme`` and ``sample_time`` are common to all and not included)."""
+        return {f.name: f.metadata["schema"] for f in fields(cls)
+                if f.name not in ("scheme", "sample_time")}
+
+    def as_dict(self) -> dict:
+        """Field name -> value (nested sections as dicts), values as written."""
+        return {f.name: (getattr(self, f.name).as_dict() if f.metadata["nested"] is not None
+                         else getattr(self, f.name)) for f in fields(self)}
+
+    @classmethod
+    def documentation(cls) -> dict:
+        """Field name -> (unit, documentation, default) of the settings."""
+        out = {}
+        for f in fields(cls):
+            default = (f.default if f.default is not MISSING else
+                       (f.default_factory() if f.default_factory is not MISSING else None))
+            out[f.name] = (f.metadata["unit"], f.metadata["doc"], default)
+        return out
+
+
+def _check_number(extra=None):
+    def check(path, v):
+        _number(path, v)
+        if extra is not None:
+            extra(path, v)
+    return check
+
+
+def _check_numbers(path, v) -> None:
+    for i, x in enumerate(v if isinstance(v, (list, tuple)) else [v]):
+        _number(f"{path}[{i}]" if isinstance(v, (list, tuple)) else path, x)
+
+
+_SCHEME = setting(None, schema={"type": "string"}, doc="the scheme's name (smcgen.schemes)")
+
+
+def _sample_time():
+    return setting(schema=_pos, unit="time unit of the model",
+                   doc="sample time Ts of the controller (required)",
+                   check=_check_number(_positive))
+
+
+@dataclass(frozen=True, kw_only=True)
+class GainSettings(Settings):
+    """``gain:`` of the ch. 3/4 law: the adaptive gain k̂ (3.22)."""
+
+    k0: float = setting(1.0, schema=_nonneg, doc="initial adaptive gain k̂(0) (3.22)",
+                        check=_check_number(_nonnegative))
+    gamma: float = setting(1.0, schema=_pos, doc="adaptation rate γ̃, k̂' = γ̃ δ̂² (3.22)",
+                           check=_check_number(_positive))
+    k_max: float | None = setting(None, schema=_pos, doc="projection bound of k̂ (default: "
+                                  "guards.default_k_max)", check=_check_number(_positive))
+
+
+@dataclass(frozen=True, kw_only=True)
+class SeomOptions(Settings):
+    """``seom:`` the statically equivalent output (ch. 4; read by the analysis too)."""
+
+    zeros: object = setting(None, schema={"oneOf": [{"const": "auto"}, {
+        "type": "array", "items": _stable, "minItems": 1}]},
+        doc="desired zeros of the auxiliary output h_e (4.9), or auto")
+    shift: tuple | None = setting(None, schema={"type": "array", "items": _nonneg,
+                                                "minItems": 1},
+                                  doc="shifts of the ε-redesign (Fig. 4.2)")
+    lambda_s: float | None = setting(None, schema=_nonneg, unit="1/time unit",
+                                     doc="decay rate of the SEOM, y_s -> y (4.11); default "
+                                     "analysis.seom.DEFAULT_LAMBDA_S",
+                                     check=_check_number(_nonnegative))
+    # bounded so that the ε-redesign ends: each sample solves a polynomial
+    samples: int | None = setting(None, schema={"type": "integer", "minimum": 1,
+                                                "maximum": 100_000},
+                                  doc="samples of the uncertain box in the ε-redesign")
+    max_iterations: int | None = setting(None, schema={"type": "integer", "minimum": 1,
+                                                       "maximum": 1000},
+                                         doc="iterations of the ε-redesign")
+
+
+@dataclass(frozen=True, kw_only=True)
+class AdaptiveSettings(Settings):
+    """``adaptive_smc`` (thesis ch. 3 defaults)."""
+
+    scheme: str | None = _SCHEME
+    sample_time: float = _sample_time()
+    sliding: Mapping | None = setting(None, schema=_SLIDING,
+                                      doc="sliding surface: c (c_1..c_ρ) or Q (ρ = 2) (3.18)")
+    beta: float = setting(0.05, schema=_pos, doc="boundary layer β (3.19), Fig. 3.2",
+                          check=_check_number(_positive))
+    gain: GainSettings = setting(schema=_obj({f.name: f.metadata["schema"]
+                                              for f in fields(GainSettings)}),
+                                 doc="adaptive gain (3.22)", nested=GainSettings)
+    bounds: object = setting(None, schema=_BOUNDS,
+                             doc="f_max (3.16), b_min (3.17): numbers or auto")
+    predictor: Mapping | None = setting(None, schema=_PREDICTOR,
+                                        doc="predictor (3.20); absent or null: none")
+    observer: Mapping | None = setting(None, schema=_OBSERVER,
+                                       doc="sliding observer (4.56) of unmeasured states")
+
+
+@dataclass(frozen=True, kw_only=True)
+class SeomSettings(AdaptiveSettings):
+    """``seom_smc``: the ch. 3 settings and the SEOM's (ch. 4)."""
+
+    seom: SeomOptions = setting(schema=_obj({f.name: f.metadata["schema"]
+                                             for f in fields(SeomOptions)}),
+                                doc="statically equivalent output (4.4)-(4.11)",
+                                nested=SeomOptions)
+
+
+@dataclass(frozen=True, kw_only=True)
+class NfcNetwork(Settings):
+    """``nfc:`` the neural fuzzy controller (§5.3; §5.4, Table 5.1 defaults)."""
+
+    terms: int = setting(7, schema={"type": "integer", "minimum": 2, "maximum": 15},
+                         doc="Gaussian terms per input (5.24)")
+    alpha: tuple = setting((1.0, 0.01), schema=_numpair,
+                           doc="input scaling α of M = (1 - e^-αs)/(1 + e^-αs) (5.22)",
+                           check=_check_numbers)
+    K3: float = setting(0.5, schema=_num, doc="output gain u_NFC = K3 u* (5.29)",
+                        check=_check_number())
+    eta: float = setting(0.5, schema=_nonneg, doc="learning rate of the rules (5.30)",
+                         check=_check_number(_nonnegative))
+    momentum: float = setting(0.0, schema=_nonneg, doc="momentum of the rules (5.30)",
+                              check=_check_number(_nonnegative))
+    psi: float = setting(3.0, schema=_pos, doc="blend width ψ, d_s = min(|δ|/ψ, 1) (5.49)",
+                         check=_check_number(_positive))
+    width: float = setting(0.25, schema=_pos, doc="initial membership width b_ij (5.24)",
+                           check=_check_number(_positive))
+    mode: str = setting("blend", schema={"enum": ["blend", "nfc_only", "smc_only"]},
+                        doc="blend (5.50), or the comparisons of Fig. 5.5")
+
+
+@dataclass(frozen=True, kw_only=True)
+class EstimatorSettings(Settings):
+    """``estimator:`` the MNN 2q-m2-1 estimator of dδ/du* (5.36)-(5.48), §5.4 defaults."""
+
+    q: int = setting(2, schema={"type": "integer", "minimum": 1, "maximum": 20},
+                     doc="delays of δ and u_NFC fed to the network")
+    hidden: int = setting(5, schema={"type": "integer", "minimum": 1, "maximum": 100},
+                          doc="hidden neurons m2")
+    eta: float = setting(0.3, schema=_nonneg, doc="learning rate (5.41)-(5.45)",
+                         check=_check_number(_nonnegative))
+    momentum: float = setting(0.01, schema=_nonneg, doc="momentum (5.41)-(5.45)",
+                              check=_check_number(_nonnegative))
+    init: float = setting(0.01, schema=_nonneg, doc="initial weights drawn in ±init",
+                          check=_check_number(_nonnegative))
+    seed: int = setting(1, schema={"type": "integer", "minimum": 0},
+                        doc="seed of the initial weights")
+
+
+@dataclass(frozen=True, kw_only=True)
+class NfcSettings(Settings):
+    """``smc_nfc`` (thesis §5.4 defaults)."""
+
+    scheme: str | None = _SCHEME
+    sample_time: float = _sample_time()
+    sliding: Mapping | None = setting(None, schema=_SLIDING, doc="sliding surface (5.17)")
+    gamma: float = setting(50.0, schema=_nonneg, doc="reaching margin γ of (5.18)",
+                           check=_check_number())
+    bounds: object = setting("auto", schema=_BOUNDS,
+                             doc="B(x), A(x) from the uncertainty (5.15)-(5.16): auto")
+    predictor: Mapping | None = setting(None, schema=_PREDICTOR,
+                                        doc="predictor (3.20); absent or null: none")
+    observer: Mapping | None = setting(None, schema=_OBSERVER,
+                                       doc="sliding observer (4.56) of unmeasured states")
+    nfc: NfcNetwork = setting(schema=_obj({f.name: f.metadata["schema"]
+                                           for f in fields(NfcNetwork)}),
+                              doc="neural fuzzy controller (5.22)-(5.35)", nested=NfcNetwork)
+    estimator: EstimatorSettings = setting(
+        schema=_obj({f.name: f.metadata["schema"] for f in fields(EstimatorSettings)}),
+        doc="MNN estimator (5.36)-(5.48)", nested=EstimatorSettings)
+
+
+@dataclass(frozen=True, kw_only=True)
+class LinearSettings(Settings):
+    """``sopdt_smc``, ``fopdt_smc`` (thesis ch. 2; SPEC §3.6: α = 0.1, β = 0.4, Δ = ±25 %)."""
+
+    scheme: str | None = _SCHEME
+    sample_time: float = _sample_time()
+    sliding: Mapping | None = setting(None, schema=_SLIDING,
+                                      doc="c: [c1, c2] (2.16, 2.26), or Q (2.14, SOPDT)")
+    alpha: float = setting(0.1, schema=_nonneg, doc="reaching gain α (2.15, 2.27)",
+                           check=_check_number(_nonnegative))
+    beta: float = setting(0.4, schema=_pos, doc="boundary layer β of sat(δ/β)",
+                          check=_check_number(_positive))
+    delta: object = setting(0.25, schema=_DELTA,
+                            doc="relative uncertainties Δ1..Δn (2.19, 2.31), or one number",
+                            check=_check_numbers)
+    predictor: Mapping | None = setting(None, schema=_PREDICTOR,
+                                        doc="Smith-type predictor (2.2)-(2.4); absent or "
+                                        "null: none")
+
+
+@dataclass(frozen=True, kw_only=True)
+class DecentralizedSettings(Settings):
+    """``decentralized_smc`` (thesis §2.2)."""
+
+    scheme: str | None = _SCHEME
+    sample_time: float = _sample_time()
+    sliding: Mapping | None = setting(None, schema=_SLIDING, doc="c: [c1, c2] of every loop")
+    alpha: float = setting(0.1, schema=_nonneg, doc="reaching gain α of every loop (2.27)",
+                           check=_check_number(_nonnegative))
+    beta: float = setting(0.4, schema=_pos, doc="boundary layer β of every loop",
+                          check=_check_number(_positive))
+    delta: object = setting(0.25, schema=_DELTA, doc="relative uncertainties Δ1, Δ2 (2.31)",
+                            check=_check_numbers)
+    w_max: float | None = setting(None, schema=_nonneg,
+                                  doc="constant bound of the loop uncertainty (default: 2.31)",
+                                  check=_check_number(_nonnegative))
+    predictor: Mapping | None = setting(None, schema=_PREDICTOR,
+                                        doc="the loops' predictors (always on, each with "
+                                        "its element's delay)")
+    pairing: object = setting("auto", schema={"oneOf": [{"const": "auto"}, {
+        "type": "array", "items": {"type": "integer", "minimum": 1}}]},
+        doc="input (1-based) of each output, or auto (RGA)")
+    decoupler: str = setting("inverted", schema={"enum": ["inverted", "forward", "none"]},
+                             doc="static decoupler form (2.39)")
