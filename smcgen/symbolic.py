@@ -10,15 +10,32 @@ A value that shrinks with the precision is cancellation residue. If the
 expression is numerically zero everywhere, simplification must confirm it; if
 simplification cannot, the case is undecidable and an error, never a silent
 guess.
+
+Every step is bounded (docs/budgets.md): an expression over
+:data:`~smcgen.budgets.MAX_DERIVED_NODES` is not evaluated, a power whose
+exponent at a test point is over :data:`~smcgen.budgets.MAX_EXPONENT` is not
+computed in exact arithmetic, and the simplifiers are only tried on
+expressions within :data:`~smcgen.budgets.MAX_SIMPLIFY_NODES` whose
+expansion stays within :data:`~smcgen.budgets.MAX_EXPANDED_TERMS`. Beyond a
+budget the answer is :class:`~smcgen.budgets.BudgetExceeded` or
+:class:`Undecidable`, never an unbounded computation.
 """
 from __future__ import annotations
 
+import cmath
+import math
 import random
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import sympy as sp
 
-__all__ = ["Undecidable", "vanishes", "to_float", "sample_point"]
+from smcgen import budgets
+from smcgen.budgets import BudgetExceeded
+
+__all__ = ["Undecidable", "vanishes", "to_float", "sample_point", "ExprSize",
+           "expression_size", "expansion_size", "bounded_expand", "check_exponents",
+           "check_derived_size", "float_value", "numeric_function"]
 
 _PREC = 30
 _STABLE = 1e-20
@@ -26,6 +43,216 @@ _STABLE = 1e-20
 
 class Undecidable(ArithmeticError):
     """An expression is zero at every test point but does not simplify to zero."""
+
+
+# Sizes are capped here: beyond it every budget is exceeded anyway, and the cap keeps
+# the arithmetic of nested powers (degree 100**depth) on small integers.
+_CAP = 10**30
+
+
+def _postorder(expr: sp.Basic):
+    """Each distinct sub-expression once, arguments before the node (no recursion)."""
+    seen = set()
+    stack = [(expr, False)]
+    while stack:
+        node, done = stack.pop()
+        if done:
+            yield node
+            continue
+        if node in seen:
+            continue
+        seen.add(node)
+        stack.append((node, True))
+        stack.extend((a, False) for a in node.args if a not in seen)
+
+
+@dataclass(frozen=True)
+class ExprSize:
+    """Size of an expression *as a tree*: shared sub-expressions are counted at every use.
+
+    ``nodes`` is the tree size, ``depth`` its height, ``degree`` a bound on the
+    polynomial degree (nested powers multiply; a function counts as its argument).
+    """
+
+    nodes: int
+    depth: int
+    degree: int
+
+
+def expression_size(expr) -> ExprSize:
+    """Tree size, depth and degree bound of ``expr``, in time linear in its distinct nodes.
+
+    Examples
+    --------
+    >>> x = sp.Symbol("x")
+    >>> a1 = x + 1
+    >>> a2 = a1*x + a1                     # a1 written out twice
+    >>> expression_size(a2)
+    ExprSize(nodes=8, depth=4, degree=2)
+    >>> expression_size((x**3 + 1)**50).degree
+    150
+    """
+    expr = sp.sympify(expr)
+    nodes: dict = {}
+    depth: dict = {}
+    degree: dict = {}
+    for e in _postorder(expr):
+        args = e.args
+        nodes[e] = min(_CAP, 1 + sum(nodes[a] for a in args))
+        depth[e] = 1 + max((depth[a] for a in args), default=0)
+        if e.is_Symbol:
+            d = 1
+        elif not args or e.is_number:
+            d = 0
+        elif e.is_Mul:
+            d = sum(degree[a] for a in args)
+        elif e.is_Pow:
+            b, ex = args
+            if ex.is_Number:
+                d = degree[b] * math.ceil(min(abs(float(ex)), _CAP))
+            else:
+                d = degree[b] + degree[ex]
+        else:                               # Add, functions, Min/Max: the largest argument
+            d = max(degree[a] for a in args)
+        degree[e] = min(_CAP, d)
+    return ExprSize(nodes[expr], depth[expr], degree[expr])
+
+
+def expansion_size(expr) -> int:
+    """Upper bound on the number of terms ``sympy.expand`` produces anywhere in ``expr``.
+
+    A sum adds the terms of its arguments, a product multiplies them, and the
+    n-th power (integer part of the exponent) of a k-term sum has
+    C(n + k - 1, k - 1) terms. Denominators and function arguments are expanded
+    too (``expand`` is deep), so the bound is the largest over all sub-expressions.
+
+    Examples
+    --------
+    >>> x, y, z = sp.symbols("x y z")
+    >>> expansion_size((x + y + z + 1)**100)
+    176851
+    >>> len(sp.expand((x + 1)*(y + 1)).args) <= expansion_size((x + 1)*(y + 1))
+    True
+    """
+    expr = sp.sympify(expr)
+    terms: dict = {}
+    worst = 1
+    for e in _postorder(expr):
+        args = e.args
+        if e.is_Add:
+            t = sum(terms[a] for a in args)
+        elif e.is_Mul:
+            t = 1
+            for a in args:
+                t = min(_CAP, t * terms[a])
+        elif e.is_Pow:
+            b, ex = args
+            k = terms[b]
+            if ex.is_Add:                   # b**(n + y) = b**n * b**y (expand's power_exp)
+                ex = sum((a for a in ex.args if a.is_Number), sp.S.Zero)
+            n = math.floor(min(abs(float(ex)), _CAP)) if ex.is_Number else 0
+            full = 1 if k == 1 or n == 0 else min(_CAP, math.comb(min(n, 10**6) + k - 1, k - 1))
+            t = full if ex.is_Number and ex > 0 else 1
+            worst = max(worst, full)
+        else:                               # atoms, functions: one term (args counted below)
+            t = 1
+        terms[e] = min(_CAP, t)
+        worst = max(worst, terms[e])
+    return worst
+
+
+def bounded_expand(expr, what: str = "the expression"):
+    """``sympy.expand(expr)`` if its :func:`expansion_size` is within the budget.
+
+    Raises
+    ------
+    BudgetExceeded
+        Naming ``what`` and the estimated number of terms.
+    """
+    est = expansion_size(expr)
+    if est > budgets.MAX_EXPANDED_TERMS:
+        raise BudgetExceeded(
+            f"expanding {what} would give up to {_count(est)} terms, over the budget of "
+            f"{budgets.MAX_EXPANDED_TERMS} (smcgen.budgets.MAX_EXPANDED_TERMS); write it "
+            "with lower powers of sums or fewer nested let helpers")
+    return sp.expand(expr)
+
+
+def check_derived_size(expr, what: str) -> None:
+    """Raise BudgetExceeded if a derived expression (a Lie derivative, Ψ_j) is too large."""
+    n = expression_size(expr).nodes
+    if n > budgets.MAX_DERIVED_NODES:
+        raise BudgetExceeded(
+            f"{what} has {_count(n)} nodes, over the budget of {budgets.MAX_DERIVED_NODES} "
+            "(smcgen.budgets.MAX_DERIVED_NODES): repeated differentiation makes it too large; "
+            "simplify the dynamics or the output (fewer nested let helpers, lower powers), "
+            "or choose an output of lower relative degree")
+
+
+def _count(n: int) -> str:
+    return f"{n:,}".replace(",", " ") if n < _CAP else f"more than {_CAP:.0e}"
+
+
+def check_exponents(expr, values: Mapping, boxes: Mapping | None = None,
+                    what: str = "the expression") -> None:
+    """Raise BudgetExceeded if a power's exponent is over MAX_EXPONENT once ``values``
+    are substituted.
+
+    Exponents that still hold symbols after the substitution are evaluated at
+    the ends of their ``boxes`` (other symbols at -1 and 1, as :func:`vanishes`
+    samples them). Nothing of ``expr`` outside the exponents is evaluated, so
+    the check itself is cheap even where the substitution would not be (``2**n``
+    with ``n = 10**9``).
+
+    Examples
+    --------
+    >>> x, n = sp.symbols("x n")
+    >>> check_exponents(x**n, {n: 3})
+    >>> check_exponents(x**n, {n: 10**9}, what="dynamics.x")
+    Traceback (most recent call last):
+    ...
+    smcgen.budgets.BudgetExceeded: dynamics.x: the exponent n of a power is 1e+09 after substituting the parameters and operating values, over 100 in magnitude (smcgen.budgets.MAX_EXPONENT); check the formula and the parameter values
+    """
+    expr = sp.sympify(expr)
+    boxes = boxes or {}
+    limit = budgets.MAX_EXPONENT
+    for e in _postorder(expr):
+        if not e.is_Pow:
+            continue
+        ex = e.exp
+        if ex.is_Number:
+            vals = [ex]
+        else:
+            sub = sp.sympify(ex.xreplace(dict(values)))
+            rest = sorted(sub.free_symbols, key=lambda s: s.name)
+            if not rest:
+                vals = [sub]
+            else:
+                ends = [[boxes.get(s, (-1, 1))[i] for s in rest] for i in (0, 1)]
+                vals = [sub.xreplace({s: sp.Float(v) for s, v in zip(rest, end)})
+                        for end in ends]
+        if len(vals) == 1 and vals[0].is_Rational and not vals[0].is_Integer:
+            base = sp.sympify(e.base.xreplace(dict(values)))
+            if base.is_Rational and max(abs(base.p), base.q) >= 10**budgets.MAX_ROOT_DIGITS:
+                raise BudgetExceeded(
+                    f"{what}: a fractional power of an exact number with "
+                    f"{int(max(abs(base.p), base.q).bit_length() * 0.30103) + 1} digits (more than "
+                    f"{budgets.MAX_ROOT_DIGITS}, smcgen.budgets.MAX_ROOT_DIGITS) at the "
+                    "operating point or a test point; round the numbers in the formula")
+        for v in vals:
+            try:
+                mag = abs(complex(sp.sympify(v).evalf(15)))
+            except (TypeError, ValueError, OverflowError):
+                continue                   # not a number (yet): to_float reports it later
+            if not mag <= limit:
+                if math.isnan(mag):
+                    continue
+                shown = "" if ex.is_Number else f" {ex}"
+                raise BudgetExceeded(
+                    f"{what}: the exponent{shown} of a power is {mag:.3g} after substituting "
+                    f"the parameters and operating values, over {limit} in magnitude "
+                    "(smcgen.budgets.MAX_EXPONENT); check the formula and the parameter "
+                    "values")
 
 
 def sample_point(symbols: Sequence[sp.Symbol], boxes: Mapping[sp.Symbol, tuple],
@@ -39,10 +266,109 @@ def sample_point(symbols: Sequence[sp.Symbol], boxes: Mapping[sp.Symbol, tuple],
     return point
 
 
+_CMATH = {sp.exp: cmath.exp, sp.log: cmath.log, sp.sin: cmath.sin, sp.cos: cmath.cos,
+          sp.tan: cmath.tan, sp.tanh: cmath.tanh}
+
+
+def _finite_complex(v: complex) -> complex:
+    if not (math.isfinite(v.real) and math.isfinite(v.imag)):
+        raise OverflowError("a value is outside the range of a double")
+    return v
+
+
+def float_value(expr, point: Mapping) -> complex:
+    """Value of ``expr`` at ``point`` in double-precision complex arithmetic.
+
+    Raises OverflowError when the value or any intermediate value is not a
+    finite double (``exp(exp(exp(x)))`` at x = 10): exact evaluation of such an
+    expression would not end, so :func:`vanishes` skips that test point and the
+    loader refuses a formula that overflows at the operating point. Linear in
+    the number of distinct sub-expressions.
+
+    Examples
+    --------
+    >>> x = sp.Symbol("x")
+    >>> float_value(sp.sqrt(x) + 1, {x: 4})
+    (3+0j)
+    >>> float_value(sp.exp(sp.exp(sp.exp(x))), {x: 10})
+    Traceback (most recent call last):
+    ...
+    OverflowError: a value is outside the range of a double
+    """
+    expr = sp.sympify(expr)
+    val: dict = {}
+    for e in _postorder(expr):
+        if e in point:
+            v = complex(float(sp.sympify(point[e]))) if not isinstance(point[e], complex) \
+                else point[e]
+        elif e.is_Number or e.is_NumberSymbol:
+            v = complex(float(e))              # OverflowError for a huge integer
+        elif e.is_Symbol:
+            raise TypeError(f"no value for {e}")
+        else:
+            a = [val[x] for x in e.args]
+            try:
+                if e.is_Add:
+                    v = sum(a, 0j)
+                elif e.is_Mul:
+                    v = 1 + 0j
+                    for t in a:
+                        v *= t
+                elif e.is_Pow:
+                    v = 0j if a[0] == 0 and a[1].real > 0 else a[0] ** a[1]
+                elif e.func in _CMATH:
+                    v = _CMATH[e.func](a[0])
+                elif isinstance(e, sp.Abs):
+                    v = complex(abs(a[0]))
+                elif isinstance(e, (sp.Min, sp.Max)):
+                    pick = min if isinstance(e, sp.Min) else max
+                    v = complex(pick(t.real for t in a))
+                else:                          # sign, Heaviside, DiracDelta, ...: by SymPy
+                    v = complex(e.func(*[sp.Float(t.real) if t.imag == 0 else
+                                         sp.Float(t.real) + sp.I * sp.Float(t.imag)
+                                         for t in a]).evalf(15))
+            except OverflowError:
+                raise OverflowError("a value is outside the range of a double") from None
+        val[e] = _finite_complex(v)
+    return val[expr]
+
+
+def _evaluable(e):
+    e = sp.sympify(e)
+    if not e.has(sp.DiracDelta, sp.Heaviside):
+        return e
+    return (e.replace(sp.DiracDelta, lambda *a: sp.S.Zero)
+             .replace(sp.Heaviside, lambda a, *rest: (sp.sign(a) + 1) / 2))
+
+
+def numeric_function(args, expr, module: str = "numpy"):
+    """``sympy.lambdify(args, expr, module)`` that also works for derivatives of abs, sign,
+    min and max.
+
+    Differentiating them gives DiracDelta and Heaviside: NumPy has no DiracDelta,
+    and SymPy's printer writes Heaviside as a Piecewise by solving an inequality,
+    without bound for an argument of high degree. Away from its jump DiracDelta
+    is 0, and Heaviside(a) = (sign(a) + 1)/2 everywhere (1/2 at 0, as SymPy's).
+
+    Examples
+    --------
+    >>> x = sp.Symbol("x", real=True)
+    >>> float(numeric_function([x], sp.diff(sp.Max(x**3, 1), x))(2.0))
+    12.0
+    """
+    if isinstance(expr, sp.MatrixBase):
+        expr = expr.applyfunc(_evaluable)
+    elif isinstance(expr, (list, tuple)):
+        expr = [_evaluable(e) for e in expr]
+    else:
+        expr = _evaluable(expr)
+    return sp.lambdify(args, expr, module)
+
+
 def _value(expr: sp.Expr, point: dict, prec: int = _PREC):
     v = expr.xreplace(point).evalf(prec)
     if not v.is_number:
-        raise Undecidable(f"could not evaluate {expr} numerically")
+        raise Undecidable(f"could not evaluate {_short_str(expr)} numerically")
     return v
 
 
@@ -83,24 +409,54 @@ def vanishes(expr: sp.Expr, boxes: Mapping[sp.Symbol, tuple] | None = None,
     expr = sp.sympify(expr)
     if expr == 0:
         return True
+    size = expression_size(expr)
+    if size.nodes > budgets.MAX_DERIVED_NODES:
+        raise BudgetExceeded(
+            f"an expression of {_count(size.nodes)} nodes is too large to test for zero "
+            f"(budget {budgets.MAX_DERIVED_NODES}, smcgen.budgets.MAX_DERIVED_NODES); "
+            "simplify the model's formulas")
     boxes = dict(boxes or {})
     rng = random.Random(seed)
     syms = sorted(expr.free_symbols, key=lambda s: s.name)
     for _ in range(points if syms else 1):
+        point = sample_point(syms, boxes, rng)
+        check_exponents(expr, point, what="an expression tested for zero")
         try:
-            if _truly_nonzero(expr, sample_point(syms, boxes, rng)):
+            # exact evaluation only where every intermediate value fits a double
+            float_value(expr, point)
+            if _truly_nonzero(expr, point):
                 return False
-        except (ZeroDivisionError, TypeError, OverflowError):
+        except (ZeroDivisionError, TypeError, OverflowError, ValueError):
             continue
-    for simplifier in (sp.expand, lambda e: sp.cancel(sp.together(e)), sp.simplify):
-        if simplifier(expr) == 0:
+    # The simplifiers have no bound of their own: try them only on small expressions.
+    expand_ok = expansion_size(expr) <= budgets.MAX_EXPANDED_TERMS
+    small = expand_ok and size.nodes <= budgets.MAX_SIMPLIFY_NODES
+    tried = [(sp.expand, expand_ok), (lambda e: sp.cancel(sp.together(e)), small),
+             (sp.simplify, small)]
+    for simplifier, allowed in tried:
+        if allowed and simplifier(expr) == 0:
             return True
-    raise Undecidable(f"{expr} is zero at every test point but does not simplify to zero")
+    if not small:
+        raise Undecidable(f"an expression of {_count(size.nodes)} nodes is zero at every "
+                          "test point, and is too large for simplification to prove it "
+                          f"(budgets MAX_SIMPLIFY_NODES = {budgets.MAX_SIMPLIFY_NODES}, "
+                          f"MAX_EXPANDED_TERMS = {budgets.MAX_EXPANDED_TERMS})")
+    raise Undecidable(f"{_short_str(expr)} is zero at every test point but does not simplify "
+                      "to zero")
+
+
+def _short_str(expr, limit: int = 200) -> str:
+    """str(expr), shortened; Python refuses to print integers of over 4300 digits."""
+    try:
+        text = str(expr)
+    except ValueError:
+        return "an expression with very long numbers"
+    return text if len(text) <= limit else text[:limit] + " ..."
 
 
 def to_float(expr) -> float:
     """Evaluate an exact constant SymPy expression to a Python float."""
     v = sp.sympify(expr).evalf(30)
     if not v.is_number or v.has(sp.I) or not v.is_finite:
-        raise ValueError(f"{expr} is not a finite real number")
+        raise ValueError(f"{_short_str(expr)} is not a finite real number")
     return float(v)

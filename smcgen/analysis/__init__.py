@@ -15,6 +15,7 @@ from dataclasses import replace
 import numpy as np
 import sympy as sp
 
+from smcgen import budgets
 from smcgen.analysis.bounds import b_min as compute_b_min
 from smcgen.analysis.lie import first_nonvanishing, relative_degree
 from smcgen.analysis.linear import (
@@ -27,7 +28,9 @@ from smcgen.analysis.linear import (
 from smcgen.analysis.normal_form import normal_form
 from smcgen.analysis.observer import observer_gains
 from smcgen.analysis.seom import DEFAULT_LAMBDA_S, redesign_epsilon, seom
+from smcgen.analysis.steady import refine_steady_state
 from smcgen.analysis.tf import analyze_matrix, analyze_tf, optimal_sliding_coefficients
+from smcgen.budgets import BudgetExceeded
 from smcgen.errors import AnalysisError
 from smcgen.ir import Analysis, Linearization, ProcessKind, ProcessModel, freeze
 
@@ -66,17 +69,32 @@ def _dev_boxes(model: ProcessModel) -> dict:
 def _steady_state(model: ProcessModel, f, x, notes: list) -> dict | None:
     ss = model.state_space
     f_abs = [fi + r for fi, r in zip(f, ss.residual)]
-    try:
-        sol = sp.nsolve(f_abs, list(x), [0] * len(x), prec=30, verify=True)
-    except (ValueError, ZeroDivisionError, TypeError):
+    sol = refine_steady_state(f_abs, x)
+    if sol is None:
         notes.append("the steady state could not be refined by Newton's method from the "
                      "given operating point")
         return None
     return {name: float(ss.operating_point[name] + sol[i]) for i, name in enumerate(ss.states)}
 
 
+def _check_budgets(model: ProcessModel) -> None:
+    """The state and uncertain-parameter counts the analysis is bounded for (docs/budgets.md)."""
+    n = len(model.state_space.states)
+    if n > budgets.MAX_STATES:
+        raise BudgetExceeded(f"the process has {n} states, over the budget of "
+                             f"{budgets.MAX_STATES} (smcgen.budgets.MAX_STATES) for the "
+                             "symbolic analysis; reduce the model")
+    k = len(model.uncertain)
+    if 2 ** k > budgets.MAX_UNCERTAIN_CORNERS:
+        raise BudgetExceeded(f"{k} uncertain parameters span 2^{k} corners, over the budget "
+                             f"of {budgets.MAX_UNCERTAIN_CORNERS} "
+                             "(smcgen.budgets.MAX_UNCERTAIN_CORNERS) that the bounds and the "
+                             "ε-redesign visit; fix some of them as parameters")
+
+
 def _analyze_state_space(model: ProcessModel) -> Analysis:
     ss = model.state_space
+    _check_budgets(model)
     notes: list[str] = []
     x = ss.x
     nominal = model.nominal_values()

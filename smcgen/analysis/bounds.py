@@ -13,6 +13,8 @@ from itertools import product
 import numpy as np
 import sympy as sp
 
+from smcgen.symbolic import numeric_function
+
 __all__ = ["BMin", "b_min"]
 
 _SAMPLES = 4000
@@ -33,8 +35,8 @@ def b_min(a, da, x, op_dev_box: dict, unc_boxes: dict, nominal: dict, seed: int 
     da = da.xreplace({k: v for k, v in nominal.items() if k not in unc})
     # no simplify(): a and Δa of a SEOM output are large; "constant" is a structural test
     constant = not ((da.free_symbols | (a.free_symbols if da != 0 else set())) & set(x))
-    fa = sp.lambdify(list(x) + unc, a, "numpy")
-    fd = sp.lambdify(list(x) + unc, da, "numpy")
+    fa = numeric_function(list(x) + unc, a, "numpy")
+    fd = numeric_function(list(x) + unc, da, "numpy")
     rng = np.random.default_rng(seed)
     if op_dev_box:
         cols = []
@@ -78,7 +80,7 @@ def f_max(a, b, da, db, x, op_dev_box: dict, unc_boxes: dict, nominal: dict,
     unc = sorted((sp.sympify(da).free_symbols | sp.sympify(db).free_symbols) - set(x), key=str)
     fixed = {k: v for k, v in nominal.items() if k not in unc}
     expr = sp.sympify(db).xreplace(fixed) - sp.sympify(da).xreplace(fixed) * b / a
-    fun = sp.lambdify(list(x) + unc, expr, "numpy")
+    fun = numeric_function(list(x) + unc, expr, "numpy")
     rng = np.random.default_rng(seed)
     lows = [op_dev_box.get(xi, (0.0, 0.0))[0] for xi in x] + [unc_boxes.get(s, (0, 0))[0]
                                                               for s in unc]

@@ -5,6 +5,10 @@ L_v φ(x) = ∂φ/∂x · v(x). The relative degree ρ = min{m : L_g L_f^{m-1} h
 :func:`smcgen.symbolic.vanishes` (symbolically zero after simplification);
 a derivative that is not identically zero but is zero at the operating point
 is reported, never taken as zero.
+
+Every derivative is measured as it is made: one over
+smcgen.budgets.MAX_DERIVED_NODES ends the analysis with an error naming it
+(docs/budgets.md), before it is tested, expanded or passed on.
 """
 from __future__ import annotations
 
@@ -13,8 +17,15 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from smcgen.budgets import BudgetExceeded
 from smcgen.errors import AnalysisError
-from smcgen.symbolic import Undecidable, to_float, vanishes
+from smcgen.symbolic import (
+    Undecidable,
+    bounded_expand,
+    check_derived_size,
+    to_float,
+    vanishes,
+)
 
 __all__ = ["lie_derivative", "RelativeDegree", "relative_degree", "first_nonvanishing"]
 
@@ -31,9 +42,27 @@ def lie_derivative(phi: sp.Expr, field: Sequence[sp.Expr], x: Sequence[sp.Symbol
     return sp.Add(*[sp.diff(phi, xi) * fi for xi, fi in zip(x, field)])
 
 
+def _lie(phi, field, x, what: str) -> sp.Expr:
+    """lie_derivative, refused when over the derived-size budget."""
+    out = lie_derivative(phi, field, x)
+    check_derived_size(out, what)
+    return out
+
+
+def _scale(expr, at_op) -> float:
+    """Largest |term| at the operating point (of the expansion, when within budget)."""
+    try:
+        terms = sp.Add.make_args(bounded_expand(expr))
+    except BudgetExceeded:
+        terms = sp.Add.make_args(expr)
+    return max(abs(to_float(t.xreplace(at_op))) for t in terms)
+
+
 def _is_zero(expr, boxes, what: str) -> bool:
     try:
         return vanishes(expr, boxes)
+    except BudgetExceeded as exc:
+        raise BudgetExceeded(f"{what}: {exc}") from None
     except Undecidable:
         raise AnalysisError(f"cannot decide whether {what} vanishes: it is zero at every test "
                             "point but does not simplify to zero; rewrite the model in a "
@@ -62,14 +91,13 @@ def relative_degree(h, f, g, x, boxes, at_op: dict) -> RelativeDegree:
     n = len(x)
     lf = [h]
     for m in range(1, n + 1):
-        lg = lie_derivative(lf[-1], g, x)
+        lg = _lie(lf[-1], g, x, f"L_g L_f^{m - 1} h")
         if not _is_zero(lg, boxes, f"L_g L_f^{m - 1} h"):
             value = to_float(lg.xreplace(at_op))
-            scale = max(1.0, max(abs(to_float(t.xreplace(at_op)))
-                                 for t in sp.Add.make_args(sp.expand(lg))))
-            lf.append(lie_derivative(lf[-1], f, x))
+            scale = max(1.0, _scale(lg, at_op))
+            lf.append(_lie(lf[-1], f, x, f"L_f^{m} h"))
             return RelativeDegree(m, tuple(lf), lg, value, abs(value) < 1e-12 * scale)
-        lf.append(lie_derivative(lf[-1], f, x))
+        lf.append(_lie(lf[-1], f, x, f"L_f^{m} h"))
     raise AnalysisError(f"the input never reaches the output: L_g L_f^k h vanishes for "
                         f"k = 0..{n - 1}; choose an output that the input affects")
 
@@ -86,8 +114,8 @@ def first_nonvanishing(lf: Sequence[sp.Expr], field: Sequence[sp.Expr], x, boxes
     n = len(x)
     for m in range(1, n + 1):
         while len(chain) < m:
-            chain.append(lie_derivative(chain[-1], f, x))
-        if not _is_zero(lie_derivative(chain[m - 1], field, x), boxes,
+            chain.append(_lie(chain[-1], f, x, f"L_f^{len(chain)} h"))
+        if not _is_zero(_lie(chain[m - 1], field, x, f"L_{name} L_f^{m - 1} h"), boxes,
                         f"L_{name} L_f^{m - 1} h"):
             return m
     return None

@@ -4,6 +4,11 @@ A = ∂f/∂x(0) is the Jacobian of the *deviation* model (it includes u_s ∂g/
 SPEC Conventions), B = g(0), C = ∂h/∂x(0). The zero polynomial is the
 adjugate numerator P̃(s) = C · Adj(sI − A) · B (4.8), not divided by
 det(sI − A); Q̃_j (4.9) is the same with C replaced by ∂Ψ_j/∂x(0).
+
+Above 4 states the symbolic adjugate's cost grows factorially (6 states take
+seconds, 8 a minute and a half), so there the numerator is computed as
+det(sI − A + b c) − det(sI − A) from two characteristic polynomials, the
+identity the ε-redesign uses, in the same 40-digit arithmetic.
 """
 from __future__ import annotations
 
@@ -12,22 +17,40 @@ from collections.abc import Sequence
 import numpy as np
 import sympy as sp
 
+from smcgen.errors import AnalysisError
+
 __all__ = ["jacobian_at", "vector_at", "adjugate_numerator", "polynomial_roots",
            "is_hurwitz"]
 
 _s = sp.Symbol("s")
 _DIGITS = 40
+#: Largest order for which the adjugate is formed symbolically (every shipped model).
+_SYMBOLIC_ADJUGATE_MAX = 4
+
+
+def _finite(M: sp.Matrix, what: str) -> sp.Matrix:
+    """M if every entry is a finite real number, else an AnalysisError naming ``what``."""
+    for (i, j), v in np.ndenumerate(np.array(M.tolist(), dtype=object)):
+        v = sp.sympify(v)
+        if not (v.is_number and v.is_finite and v.is_real is not False
+                and not v.has(sp.I, sp.zoo, sp.nan)):
+            where = f"[{i + 1}, {j + 1}]" if M.shape[1] > 1 else f"[{i + 1}]"
+            raise AnalysisError(f"{what}{where} is not a finite real number at the operating "
+                                f"point ({v}): the model is singular there (e.g. sqrt or log "
+                                "of a state at 0, a division by a state); choose another "
+                                "operating point or rewrite the formula")
+    return M
 
 
 def jacobian_at(exprs: Sequence[sp.Expr], x: Sequence[sp.Symbol], point: dict) -> sp.Matrix:
     """∂exprs/∂x at ``point`` as a Matrix of 40-digit Floats."""
     J = sp.Matrix(exprs).jacobian(sp.Matrix(x))
-    return J.xreplace(point).evalf(_DIGITS)
+    return _finite(J.xreplace(point).evalf(_DIGITS), "the Jacobian entry")
 
 
 def vector_at(exprs: Sequence[sp.Expr], point: dict) -> sp.Matrix:
     """Column of ``exprs`` evaluated at ``point`` (40-digit Floats)."""
-    return sp.Matrix(exprs).xreplace(point).evalf(_DIGITS)
+    return _finite(sp.Matrix(exprs).xreplace(point).evalf(_DIGITS), "the entry")
 
 
 def adjugate_numerator(c_row: sp.Matrix, A: sp.Matrix, b_col: sp.Matrix) -> np.ndarray:
@@ -43,10 +66,15 @@ def adjugate_numerator(c_row: sp.Matrix, A: sp.Matrix, b_col: sp.Matrix) -> np.n
     [0.0, 1.0]
     """
     n = A.shape[0]
-    M = _s * sp.eye(n) - A
-    expr = sp.expand((c_row * M.adjugate() * b_col)[0, 0])
-    poly = sp.Poly(expr, _s)
-    coeffs = [float(c) for c in poly.all_coeffs()]
+    if n <= _SYMBOLIC_ADJUGATE_MAX:
+        M = _s * sp.eye(n) - A
+        expr = sp.expand((c_row * M.adjugate() * b_col)[0, 0])
+        poly = sp.Poly(expr, _s)
+        coeffs = [float(c) for c in poly.all_coeffs()]
+    else:
+        closed = (A - b_col * c_row).charpoly(_s).all_coeffs()
+        open_ = A.charpoly(_s).all_coeffs()
+        coeffs = [float(sp.Float(p - q, _DIGITS)) for p, q in zip(closed[1:], open_[1:])]
     coeffs = [0.0] * (n - len(coeffs)) + coeffs
     big = max((abs(c) for c in coeffs), default=0.0)
     return np.array([0.0 if abs(c) <= 1e-25 * big else c for c in coeffs])

@@ -15,9 +15,18 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
+from smcgen import budgets
 from smcgen.analysis.lie import lie_derivative
+from smcgen.budgets import BudgetExceeded
 from smcgen.errors import AnalysisError
-from smcgen.symbolic import Undecidable, vanishes
+from smcgen.symbolic import (
+    Undecidable,
+    bounded_expand,
+    check_derived_size,
+    expansion_size,
+    expression_size,
+    vanishes,
+)
 
 __all__ = ["NormalFormResult", "normal_form"]
 
@@ -96,6 +105,9 @@ def _symbolic_zero_dynamics(xi, eta, q, x):
     eta_syms = tuple(sp.Symbol(f"eta{i + 1}" if len(eta) > 1 else "eta", real=True)
                      for i in range(len(eta)))
     eqs = list(xi)
+    # Poly() and solve() expand: beyond the budget the zero dynamics stay numeric only
+    if any(expansion_size(e) > budgets.MAX_EXPANDED_TERMS for e in eqs):
+        return None, eta_syms
     if not others:
         sol = {}
     else:
@@ -115,7 +127,10 @@ def _symbolic_zero_dynamics(xi, eta, q, x):
     subs = {**dict(zip(eta, eta_syms)), **sol}
     # expand + factor_terms gives the thesis's form (3.41), −η(1 + …), at a fraction of
     # simplify()'s first-call cost (it is on the compile path)
-    zd = tuple(sp.factor_terms(sp.expand(qi.xreplace(subs))) for qi in q)
+    try:
+        zd = tuple(sp.factor_terms(bounded_expand(qi.xreplace(subs))) for qi in q)
+    except BudgetExceeded:
+        return None, eta_syms
     return zd, eta_syms
 
 
@@ -134,8 +149,11 @@ def normal_form(lf, rho, f, g, df, dg, x, eta_given, at_op, boxes) -> NormalForm
             except Undecidable:
                 ok = False
             if not ok:
+                # simplify() only within its budget: it has no bound of its own
+                small = expression_size(lg).nodes <= budgets.MAX_SIMPLIFY_NODES
+                shown = sp.simplify(lg) if small else lg
                 raise AnalysisError(f"normal_form.eta[{i}] = {e} does not satisfy L_g η = 0 "
-                                    f"(L_g η = {sp.simplify(lg)}); choose "
+                                    f"(L_g η = {shown}); choose "
                                     "η with ∂η/∂x · g(x) = 0")
         eta, source = tuple(eta_given), "given"
     else:
@@ -150,6 +168,10 @@ def normal_form(lf, rho, f, g, df, dg, x, eta_given, at_op, boxes) -> NormalForm
     db = lie_derivative(lf[rho - 1], df, x)
     q = tuple(lie_derivative(e, f, x) for e in eta)
     phi = tuple((lie_derivative(e, df, x), lie_derivative(e, dg, x)) for e in eta)
+    for what, e in [("L_g L_f^{ρ-1} h", a), ("L_Δg L_f^{ρ-1} h", da), ("L_Δf L_f^{ρ-1} h", db),
+                    *[(f"L_f η_{i + 1}", qi) for i, qi in enumerate(q)],
+                    *[(f"L_Δ η_{i + 1}", p) for i, pair in enumerate(phi) for p in pair]]:
+        check_derived_size(e, what)
     Jinv = np.linalg.inv(J)
     if n > rho:
         dq = np.array([_grad0(qi, x, at_op) for qi in q], dtype=float)

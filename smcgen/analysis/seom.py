@@ -23,6 +23,7 @@ import numpy as np
 import sympy as sp
 
 from smcgen.analysis.linear import adjugate_numerator, polynomial_roots
+from smcgen.symbolic import numeric_function
 
 __all__ = ["SeomResult", "psi_functions", "desired_zeros_default", "assign_zeros", "seom"]
 
@@ -221,8 +222,8 @@ def redesign_epsilon(f, g, df, dg, x, A, B, C_row, P, z0, at_op, unc_boxes: dict
     gain = [gi + dgi for gi, dgi in zip(g, dg)]
     J = sp.Matrix(drift).jacobian(sp.Matrix(x)).xreplace(at_op)
     G = sp.Matrix(gain).xreplace(at_op)
-    fJ = sp.lambdify([syms], J, "numpy")
-    fG = sp.lambdify([syms], G, "numpy")
+    fJ = numeric_function([syms], J, "numpy")
+    fG = numeric_function([syms], G, "numpy")
     rng = np.random.default_rng(seed)
     lows = np.array([unc_boxes[s][0] for s in syms], float)
     highs = np.array([unc_boxes[s][1] for s in syms], float)

@@ -11,7 +11,14 @@ Numbers become exact SymPy rationals (``0.072`` is ``9/125``), so that
 "symbolically zero" in the analysis means exactly zero. Constant
 sub-expressions are also evaluated in floating point to reject singular ones
 (``1/0``, ``log(0)``, ``sqrt(-1)``) and ones too large for a double
-(``9**9**9**9``) before SymPy is asked to build them.
+(``9**9**9**9``) before SymPy is asked to build them; a name that stands for
+a constant (a parameter in a constant formula) takes part in those checks, so
+``2**n`` with ``n: 1e9`` is refused like ``2**1e9``.
+
+Expressions that use ``let:`` helpers are measured with the helpers written
+out (tree size, depth, polynomial degree): a chain of helpers that each use
+the previous one twice, or nested powers of sums, is refused before any later
+stage walks or expands it (budgets in :mod:`smcgen.budgets`, docs/budgets.md).
 """
 from __future__ import annotations
 
@@ -20,6 +27,18 @@ import math
 from collections.abc import Mapping
 
 import sympy as sp
+
+from smcgen.budgets import (
+    MAX_CONSTANT,
+    MAX_DEGREE,
+    MAX_EXPONENT,
+    MAX_EXPR_CHARS,
+    MAX_EXPR_DEPTH,
+    MAX_EXPR_NODES,
+    MAX_NESTING,
+    MAX_ROOT_DIGITS,
+)
+from smcgen.symbolic import expression_size
 
 __all__ = [
     "ExprError",
@@ -30,14 +49,8 @@ __all__ = [
     "MAX_EXPONENT",
 ]
 
-#: Longest accepted expression; the longest thesis equation is under 400 characters.
-MAX_EXPR_CHARS = 4000
-#: Deepest accepted nesting of parentheses and of the syntax tree.
-MAX_NESTING = 50
-#: Largest |exponent| of a constant power; larger ones are almost surely typos.
-MAX_EXPONENT = 100
-#: Largest magnitude of a constant (sub-)expression: it must fit a double.
-MAX_CONSTANT = 1e300
+# MAX_EXPR_CHARS, MAX_NESTING, MAX_EXPONENT and MAX_CONSTANT live in smcgen.budgets with
+# the other budgets and are re-exported here, where they apply.
 
 _ALLOWED_CHARS = frozenset(
     "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.+-*/(), \t\n"
@@ -131,10 +144,16 @@ def _prescan(text: str) -> None:
         raise ExprError("names with '__' are not allowed; " + _GRAMMAR, i)
 
 
+def _short(e: sp.Expr) -> bool:
+    """Not a rational number with more than MAX_ROOT_DIGITS digits above or below the line."""
+    return not e.is_Rational or max(abs(e.p), e.q) < 10**MAX_ROOT_DIGITS
+
+
 class _Builder:
     def __init__(self, text: str, names: Mapping[str, sp.Expr]):
         self.text = text
         self.names = names
+        self.used: set = set()
         self.line_starts = [0]
         for i, ch in enumerate(text):
             if ch == "\n":
@@ -153,6 +172,19 @@ class _Builder:
             raise self.fail(node, f"constant {what} is not a finite number of double size; "
                                   "check the formula")
         return value
+
+    def constant_value(self, node: ast.AST, value) -> float | None:
+        """The float value of a name that stands for a constant, else None."""
+        value = sp.sympify(value)
+        if not value.is_number:
+            return None
+        try:
+            fv = complex(value.evalf(20))
+        except (TypeError, ValueError, OverflowError):
+            return None
+        if fv.imag != 0:
+            return None
+        return self.check_const(node, fv.real, f"'{node.id}'")
 
     def build(self, node: ast.AST, depth: int = 0):
         """Return (SymPy expression, float value if constant else None)."""
@@ -174,7 +206,9 @@ class _Builder:
             if node.id not in self.names:
                 raise self.fail(node, f"unknown name '{node.id}'; declare it (parameters, "
                                       "uncertain, states, input, let) or fix the spelling")
-            return self.names[node.id], None
+            self.used.add(node.id)
+            value = self.names[node.id]
+            return value, self.constant_value(node, value)
         if isinstance(node, ast.UnaryOp):
             if not isinstance(node.op, (ast.UAdd, ast.USub)):
                 raise self.fail(node, "only unary + and - are allowed; " + _GRAMMAR)
@@ -194,6 +228,13 @@ class _Builder:
         b, vb = self.build(node.right, depth + 1)
         op = node.op
         const = va is not None and vb is not None
+        try:
+            return self._binop(node, op, a, va, b, vb, const)
+        except (OverflowError, ZeroDivisionError):
+            raise self.fail(node, "constant sub-expression is not a finite number of double "
+                                  "size; check the formula") from None
+
+    def _binop(self, node, op, a, va, b, vb, const: bool):
         if isinstance(op, ast.Add):
             return a + b, (self.check_const(node, va + vb, "sum") if const else None)
         if isinstance(op, ast.Sub):
@@ -214,10 +255,15 @@ class _Builder:
                 if va < 0 and vb != int(vb):
                     raise self.fail(node, "negative number raised to a fractional power is "
                                           "not real; fix the formula")
-                if va != 0.0 and abs(vb) * math.log10(abs(va)) > math.log10(MAX_CONSTANT):
+                if va != 0.0 and vb * math.log10(abs(va)) > math.log10(MAX_CONSTANT):
                     raise self.fail(node, "constant power is too large for a double; "
                                           "check the formula")
-                return a ** b, self.check_const(node, va ** vb, "power")
+                value = self.check_const(node, va ** vb, "power")
+                if vb != int(vb) and not (_short(a) and _short(b)):
+                    # SymPy looks for exact roots of a rational with dozens of digits
+                    # without bound: such a power is kept to 30 digits instead
+                    return sp.Pow(a, b, evaluate=False).evalf(30), value
+                return a ** b, value
             return a ** b, None
         raise self.fail(node, "operator is not allowed; " + _GRAMMAR)
 
@@ -235,6 +281,14 @@ class _Builder:
                                   f"got {len(node.args)}")
         built = [self.build(arg, depth + 1) for arg in node.args]
         exprs = [e for e, _ in built]
+        # min/max compare their arguments symbolically when built, in time that grows
+        # with their size: measure them first (let helpers can make them large)
+        nodes = sum(expression_size(e).nodes for e in exprs)
+        if nodes > MAX_EXPR_NODES:
+            raise self.fail(node, f"the arguments of {node.func.id}() have {nodes} nodes with "
+                                  "the let helpers they use written out, over the budget of "
+                                  f"{MAX_EXPR_NODES} (smcgen.budgets.MAX_EXPR_NODES); use "
+                                  "fewer nested helpers")
         vals = [v for _, v in built]
         if all(v is not None for v in vals):
             try:
@@ -245,6 +299,28 @@ class _Builder:
             self.check_const(node, value, f"{node.func.id}()")
             return sym_fn(*exprs), value
         return sym_fn(*exprs), None
+
+
+def _check_size(expr: sp.Expr, used: set, names: Mapping[str, sp.Expr], offset: int) -> None:
+    """Refuse an expression that is too large once its let helpers are written out."""
+    size = expression_size(expr)
+    over = [(size.nodes, MAX_EXPR_NODES, "MAX_EXPR_NODES", "has {} nodes",
+             "a let helper that uses the previous one twice doubles the size at each step: "
+             "use fewer nested helpers, or helpers that use each other once"),
+            (size.depth, MAX_EXPR_DEPTH, "MAX_EXPR_DEPTH", "is nested {} levels deep",
+             "use fewer helpers nested inside each other"),
+            (size.degree, MAX_DEGREE, "MAX_DEGREE", "has polynomial degree {}",
+             "nested powers multiply the degree: use lower powers or fewer nested powers")]
+    for value, limit, name, words, advice in over:
+        if value <= limit:
+            continue
+        helpers = sorted((n for n in used if expression_size(names[n]).nodes > 3),
+                         key=lambda n: -expression_size(names[n]).nodes)
+        shown = f"{value:,}".replace(",", " ") if value < 10**30 else "more than 1e30"
+        via = (f" with the helpers it uses ({', '.join(helpers[:3])}) written out"
+               if helpers else "")
+        raise ExprError(f"expression {words.format(shown)}{via}, over the budget of {limit} "
+                        f"(smcgen.budgets.{name}); {advice}", offset)
 
 
 def parse_expr(text, names: Mapping[str, sp.Expr]) -> sp.Expr:
@@ -294,6 +370,7 @@ abs, sign, min, max
     lead = len(text) - len(text.lstrip())
     builder = _Builder(" " * lead + text.strip(), names)
     expr, _ = builder.build(tree)
+    _check_size(expr, builder.used, names, lead)
     if expr.has(sp.zoo, sp.nan, sp.oo, -sp.oo, sp.I):
         raise ExprError("expression is not a finite real quantity; fix the formula", 0)
     return expr

@@ -49,12 +49,35 @@ _RESERVED = set(FUNCTIONS)
 
 def _split_affine(ctx: Context, path, expr: sp.Expr, u: sp.Symbol, nominal: dict,
                   boxes: dict, absolute: dict) -> tuple[sp.Expr, sp.Expr]:
-    """Split ``expr = f + g u``; an error names the term that is not affine in u."""
-    second = sp.diff(expr, u, 2)
+    """Split ``expr = f + g u``; an error names the term that is not affine in u.
+
+    First every exponent is checked with the nominal parameters and the operating
+    point substituted (smcgen.budgets.MAX_EXPONENT): ``x**n`` with ``n: 1e9``
+    is refused here, before anything evaluates it.
+    """
+    from smcgen.budgets import BudgetExceeded
+    from smcgen.symbolic import check_exponents, float_value
+
+    at_op = {**{s: sp.S.Zero for s in absolute}, **nominal}
     try:
+        check_exponents(expr, at_op, boxes, what="the formula")
+        float_value(expr, at_op)
+    except BudgetExceeded as exc:
+        raise ctx.error(path, str(exc)) from None
+    except OverflowError:
+        raise ctx.error(path, "the formula, or a part of it, is outside the range of a double "
+                              "at the operating point (e.g. exp of a large number); check the "
+                              "formula, the parameters and the operating values") from None
+    except (ZeroDivisionError, TypeError, ValueError):
+        pass                        # singular at the operating point: reported below
+    try:
+        second = sp.diff(expr, u, 2)
         affine = vanishes(second.xreplace(nominal), boxes)
-    except Undecidable:
-        affine = False
+    except Undecidable as exc:
+        raise ctx.error(path, f"cannot decide whether the formula is affine in the input "
+                              f"{u}: {exc}; write it as f(x) + g(x)*{u} explicitly") from None
+    except BudgetExceeded as exc:
+        raise ctx.error(path, str(exc)) from None
     if not affine:
         bad = [t for t in sp.Add.make_args(expr) if sp.diff(t, u, 2) != 0]
         # show the term in the user's absolute variables, not the internal deviations
@@ -66,8 +89,24 @@ def _split_affine(ctx: Context, path, expr: sp.Expr, u: sp.Symbol, nominal: dict
 
 
 def _largest_term(expr: sp.Expr, point: dict) -> float:
-    terms = sp.Add.make_args(sp.expand(expr))
-    vals = [abs(to_float(t.xreplace(point))) for t in terms]
+    """Largest |term| of the expanded balance at ``point`` (the equilibrium tolerance's scale).
+
+    A balance too large to expand (smcgen.budgets.MAX_EXPANDED_TERMS) is measured by
+    the terms of its sum as written.
+    """
+    from smcgen.budgets import BudgetExceeded
+    from smcgen.symbolic import bounded_expand
+
+    try:
+        terms = sp.Add.make_args(bounded_expand(expr))
+    except BudgetExceeded:
+        terms = sp.Add.make_args(expr)
+    vals = []
+    for t in terms:
+        try:
+            vals.append(abs(to_float(t.xreplace(point))))
+        except (ValueError, TypeError, ZeroDivisionError):
+            continue                # a term singular on its own: the others give the scale
     return max(vals) if vals else 0.0
 
 
