@@ -95,6 +95,44 @@ static void init_predictor_observer(ch3_cstr_state *s) {
     s->head = 0;
 }
 
+/* The end of every step, after the command is known: the command enters the ring buffer,
+ * the observer (4.56) advances with the command of DELAY_STEPS samples ago (corrected by
+ * y only when the measurement was valid), and the predictor x* (3.20a) with the command.
+ */
+static void advance_predictor_observer(ch3_cstr_state *s, const double *y, int valid,
+                                       double cmd) {
+    double next[2], ud;
+    int i;
+    /* The observer sees the command of DELAY_STEPS samples ago. The delayed model (3.20b)
+     * is not integrated: started with x* at the steady state and driven by the same
+     * commands DELAY_STEPS samples later, x~(t) = x*(t - theta~) exactly, so x~ is read
+     * from the history of x* (docs/decisions.md, "delayed model from the x* history"). */
+    /* Copies between two places of the state go through a local array: a struct-to-struct
+     * copy loop with a run-time offset is compiled into a call of memmove, which the
+     * embedding contract keeps out (only libm is linked). */
+    if (USE_PRED && DELAY_STEPS > 0) {
+        int h = s->head;
+        double cur[2];
+        ud = s->ubuf[h];
+        s->ubuf[h] = cmd;
+        for (i = 0; i < 2; ++i) cur[i] = s->xs[i];
+        for (i = 0; i < 2; ++i) s->xhist[h * 2 + i] = cur[i];
+        s->head = (h + 1) % 50;
+    } else {
+        ud = cmd;
+    }
+    (void) ud;
+    (void) y;
+    (void) valid;
+    if (USE_PRED) {
+        double old[2];
+        eval_pred(s->xs, cmd, next);
+        for (i = 0; i < 2; ++i) old[i] = DELAY_STEPS > 0 ? s->xhist[s->head * 2 + i]
+                                                          : next[i];
+        for (i = 0; i < 2; ++i) { s->xs[i] = next[i]; s->xt[i] = old[i]; }
+    }
+}
+
 int ch3_cstr_state_size(void) { return (int) sizeof(ch3_cstr_state); }
 
 int ch3_cstr_dims(int *ny, int *nu) {
@@ -132,9 +170,9 @@ int ch3_cstr_init(ch3_cstr_state *s) {
 }
 
 int ch3_cstr_step(ch3_cstr_state *s, const double *y, double *u) {
-    double xhat[2], law[3], next[2];
-    double delta = 0.0, cmd = 0.0, ud;
-    int i, flags = 0, valid;
+    double xhat[2], law[3];
+    double delta = 0.0, cmd = 0.0;
+    int flags = 0, valid;
     if (s == 0 || y == 0 || u == 0) return ch3_cstr_ERR_NULL;
 
     valid = estimate(s, y, xhat);
@@ -162,32 +200,7 @@ int ch3_cstr_step(ch3_cstr_state *s, const double *y, double *u) {
         double k = s->k_hat[0] + TS * GAMMA * delta * delta;
         s->k_hat[0] = k > KMAX ? KMAX : (k < KMIN ? KMIN : k);
     }
-    /* The observer sees the command of DELAY_STEPS samples ago. The delayed model (3.20b)
-     * is not integrated: started with x* at the steady state and driven by the same
-     * commands DELAY_STEPS samples later, x~(t) = x*(t - theta~) exactly, so x~ is read
-     * from the history of x* (docs/decisions.md, "delayed model from the x* history"). */
-    /* Copies between two places of the state go through a local array: a struct-to-struct
-     * copy loop with a run-time offset is compiled into a call of memmove, which the
-     * embedding contract keeps out (only libm is linked). */
-    if (USE_PRED && DELAY_STEPS > 0) {
-        int h = s->head;
-        double cur[2];
-        ud = s->ubuf[h];
-        s->ubuf[h] = cmd;
-        for (i = 0; i < 2; ++i) cur[i] = s->xs[i];
-        for (i = 0; i < 2; ++i) s->xhist[h * 2 + i] = cur[i];
-        s->head = (h + 1) % 50;
-    } else {
-        ud = cmd;
-    }
-    (void) ud;
-    if (USE_PRED) {
-        double old[2];
-        eval_pred(s->xs, cmd, next);
-        for (i = 0; i < 2; ++i) old[i] = DELAY_STEPS > 0 ? s->xhist[s->head * 2 + i]
-                                                          : next[i];
-        for (i = 0; i < 2; ++i) { s->xs[i] = next[i]; s->xt[i] = old[i]; }
-    }
+    advance_predictor_observer(s, y, valid, cmd);
     s->u_last[0] = cmd;
     s->t[0] += TS;
     if (valid) s->delta[0] = delta;

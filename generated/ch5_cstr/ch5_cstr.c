@@ -121,6 +121,47 @@ static void init_predictor_observer(ch5_cstr_state *s) {
     for (i = 0; i < 3; ++i) s->xo[i] = XO0[i];
 }
 
+/* The end of every step, after the command is known: the command enters the ring buffer,
+ * the observer (4.56) advances with the command of DELAY_STEPS samples ago (corrected by
+ * y only when the measurement was valid), and the predictor x* (3.20a) with the command.
+ */
+static void advance_predictor_observer(ch5_cstr_state *s, const double *y, int valid,
+                                       double cmd) {
+    double next[3], ud;
+    int i;
+    /* The observer sees the command of DELAY_STEPS samples ago. The delayed model (3.20b)
+     * is not integrated: started with x* at the steady state and driven by the same
+     * commands DELAY_STEPS samples later, x~(t) = x*(t - theta~) exactly, so x~ is read
+     * from the history of x* (docs/decisions.md, "delayed model from the x* history"). */
+    /* Copies between two places of the state go through a local array: a struct-to-struct
+     * copy loop with a run-time offset is compiled into a call of memmove, which the
+     * embedding contract keeps out (only libm is linked). */
+    if (USE_PRED && DELAY_STEPS > 0) {
+        int h = s->head;
+        double cur[3];
+        ud = s->ubuf[h];
+        s->ubuf[h] = cmd;
+        for (i = 0; i < 3; ++i) cur[i] = s->xs[i];
+        for (i = 0; i < 3; ++i) s->xhist[h * 3 + i] = cur[i];
+        s->head = (h + 1) % 1;
+    } else {
+        ud = cmd;
+    }
+    {
+        /* no correction from a rejected measurement */
+        double ym = valid ? y[0] - XOP[MEAS_IDX[0]] : s->xo[MEAS_IDX[0]];
+        eval_obs(s->xo, ud, ym, next);
+        for (i = 0; i < 3; ++i) s->xo[i] = next[i];
+    }
+    if (USE_PRED) {
+        double old[3];
+        eval_pred(s->xs, cmd, next);
+        for (i = 0; i < 3; ++i) old[i] = DELAY_STEPS > 0 ? s->xhist[s->head * 3 + i]
+                                                          : next[i];
+        for (i = 0; i < 3; ++i) { s->xs[i] = next[i]; s->xt[i] = old[i]; }
+    }
+}
+
 int ch5_cstr_state_size(void) { return (int) sizeof(ch5_cstr_state); }
 
 int ch5_cstr_dims(int *ny, int *nu) {
@@ -296,8 +337,8 @@ int ch5_cstr_init(ch5_cstr_state *s) {
 }
 
 int ch5_cstr_step(ch5_cstr_state *s, const double *y, double *u) {
-    double xhat[3], law[6], next[3];
-    double delta = 0.0, cmd = 0.0, unfc = 0.0, ud;
+    double xhat[3], law[6];
+    double delta = 0.0, cmd = 0.0, unfc = 0.0;
     int i, flags = 0, valid;
     if (s == 0 || y == 0 || u == 0) return ch5_cstr_ERR_NULL;
 
@@ -341,37 +382,7 @@ int ch5_cstr_step(ch5_cstr_state *s, const double *y, double *u) {
         s->unfc[0] = unfc;
         s->k[0] += 1.0;
     }
-    /* The observer sees the command of DELAY_STEPS samples ago. The delayed model (3.20b)
-     * is not integrated: started with x* at the steady state and driven by the same
-     * commands DELAY_STEPS samples later, x~(t) = x*(t - theta~) exactly, so x~ is read
-     * from the history of x* (docs/decisions.md, "delayed model from the x* history"). */
-    /* Copies between two places of the state go through a local array: a struct-to-struct
-     * copy loop with a run-time offset is compiled into a call of memmove, which the
-     * embedding contract keeps out (only libm is linked). */
-    if (USE_PRED && DELAY_STEPS > 0) {
-        int h = s->head;
-        double cur[3];
-        ud = s->ubuf[h];
-        s->ubuf[h] = cmd;
-        for (i = 0; i < 3; ++i) cur[i] = s->xs[i];
-        for (i = 0; i < 3; ++i) s->xhist[h * 3 + i] = cur[i];
-        s->head = (h + 1) % 1;
-    } else {
-        ud = cmd;
-    }
-    {
-        /* no correction from a rejected measurement */
-        double ym = valid ? y[0] - XOP[MEAS_IDX[0]] : s->xo[MEAS_IDX[0]];
-        eval_obs(s->xo, ud, ym, next);
-        for (i = 0; i < 3; ++i) s->xo[i] = next[i];
-    }
-    if (USE_PRED) {
-        double old[3];
-        eval_pred(s->xs, cmd, next);
-        for (i = 0; i < 3; ++i) old[i] = DELAY_STEPS > 0 ? s->xhist[s->head * 3 + i]
-                                                          : next[i];
-        for (i = 0; i < 3; ++i) { s->xs[i] = next[i]; s->xt[i] = old[i]; }
-    }
+    advance_predictor_observer(s, y, valid, cmd);
     s->u_last[0] = cmd;
     s->t[0] += TS;
     s->status = flags;

@@ -29,11 +29,10 @@ def _casadi_sizes(name: str, functions) -> dict:
 
 
 def _nonlinear_parts(base: Mapping, functions) -> dict:
-    """CasADi sizes and the shared predictor/observer parts (${COMMON}, ${ADVANCE})."""
+    """CasADi sizes and the shared predictor/observer parts (${COMMON}: static functions
+    the step templates call)."""
     out = _casadi_sizes(base["NAME"], functions)
-    subst = {**base, **out}
-    out["COMMON"] = template("nonlinear_common.c.tmpl").substitute(subst)
-    out["ADVANCE"] = template("nonlinear_advance.c.tmpl").substitute(subst)
+    out["COMMON"] = template("nonlinear_common.c.tmpl").substitute({**base, **out})
     return out
 
 
