@@ -140,12 +140,12 @@ def regenerate(models_dir="models", generated_dir="generated", check=False) -> l
     or ``skipped: reason``.
     """
     from smcgen.runtime.build import write_sources
-    from smcgen.synthesis import SCHEMES
+    from smcgen.schemes import scheme_names
     out = []
     for path in sorted(Path(models_dir).glob("*.yaml")):
         model = load_model(path)
         scheme = (model.controller or {}).get("scheme")
-        if scheme not in SCHEMES:
+        if scheme not in scheme_names():
             why = f"scheme {scheme} not implemented yet" if scheme else "no controller section"
             out.append((model.name, f"skipped: {why}"))
             continue

@@ -146,7 +146,7 @@ def test_settings_are_frozen_and_documented():
 
 
 def test_typed_hand_off_hashes_as_the_tagged_mapping_it_replaced():
-    # the law hash of an unchanged law stays the same across the switch (decision 64)
+    # the law hash of an unchanged law stays the same across the switch (decisions 62, 65)
     from smcgen.codegen.emit import _canonical
     x, u, e = sp.symbols("x u e")
     expr = ExprFunction(inputs=((x,), (e,)), outputs=(x * e, sp.exp(x)))
