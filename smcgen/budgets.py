@@ -35,6 +35,9 @@ MAX_EXPR_NODES
     where it is used (``a2: a1*x + a1`` counts ``a1`` twice). A chain of
     helpers that each use the previous one twice doubles at every step; SymPy
     walks such a tree node by node, so its size is its cost.
+MAX_MINMAX_NODES
+    Largest arguments (tree nodes together) of one min() or max(): SymPy
+    compares them symbolically when it builds the function.
 MAX_EXPR_DEPTH
     Deepest expression tree with the helpers written out (Python's recursion
     limit bounds what SymPy and the code generator can walk).
@@ -93,6 +96,7 @@ __all__ = [
     "MAX_CONSTANT",
     "MAX_ROOT_DIGITS",
     "MAX_EXPR_NODES",
+    "MAX_MINMAX_NODES",
     "MAX_EXPR_DEPTH",
     "MAX_DEGREE",
     "MAX_STATES",
@@ -112,6 +116,7 @@ MAX_EXPONENT = 100
 MAX_CONSTANT = 1e300
 MAX_ROOT_DIGITS = 30
 MAX_EXPR_NODES = 4000
+MAX_MINMAX_NODES = 400
 MAX_EXPR_DEPTH = 120
 MAX_DEGREE = 1000
 

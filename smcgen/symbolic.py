@@ -35,7 +35,7 @@ from smcgen.budgets import BudgetExceeded
 
 __all__ = ["Undecidable", "vanishes", "to_float", "sample_point", "ExprSize",
            "expression_size", "expansion_size", "bounded_expand", "check_exponents",
-           "check_derived_size", "float_value", "numeric_function"]
+           "check_derived_size", "float_value", "numeric_function", "short_str"]
 
 _PREC = 30
 _STABLE = 1e-20
@@ -208,10 +208,11 @@ def check_exponents(expr, values: Mapping, boxes: Mapping | None = None,
     --------
     >>> x, n = sp.symbols("x n")
     >>> check_exponents(x**n, {n: 3})
-    >>> check_exponents(x**n, {n: 10**9}, what="dynamics.x")
-    Traceback (most recent call last):
-    ...
-    smcgen.budgets.BudgetExceeded: dynamics.x: the exponent n of a power is 1e+09 after substituting the parameters and operating values, over 100 in magnitude (smcgen.budgets.MAX_EXPONENT); check the formula and the parameter values
+    >>> try:
+    ...     check_exponents(x**n, {n: 10**9}, what="dynamics.x")
+    ... except BudgetExceeded as exc:
+    ...     print(str(exc)[:52])
+    dynamics.x: the exponent n of a power is 1e+09 after
     """
     expr = sp.sympify(expr)
     boxes = boxes or {}
@@ -335,6 +336,11 @@ def float_value(expr, point: Mapping) -> complex:
 
 def _evaluable(e):
     e = sp.sympify(e)
+    # the printer writes a rational's digits, and Python refuses over 4300 of them
+    big = {r: sp.Float(r, 30) for r in e.atoms(sp.Rational)
+           if max(abs(r.p), r.q) > 10**1000}
+    if big:
+        e = e.xreplace(big)
     if not e.has(sp.DiracDelta, sp.Heaviside):
         return e
     return (e.replace(sp.DiracDelta, lambda *a: sp.S.Zero)
@@ -368,7 +374,7 @@ def numeric_function(args, expr, module: str = "numpy"):
 def _value(expr: sp.Expr, point: dict, prec: int = _PREC):
     v = expr.xreplace(point).evalf(prec)
     if not v.is_number:
-        raise Undecidable(f"could not evaluate {_short_str(expr)} numerically")
+        raise Undecidable(f"could not evaluate {short_str(expr)} numerically")
     return v
 
 
@@ -441,11 +447,11 @@ def vanishes(expr: sp.Expr, boxes: Mapping[sp.Symbol, tuple] | None = None,
                           "test point, and is too large for simplification to prove it "
                           f"(budgets MAX_SIMPLIFY_NODES = {budgets.MAX_SIMPLIFY_NODES}, "
                           f"MAX_EXPANDED_TERMS = {budgets.MAX_EXPANDED_TERMS})")
-    raise Undecidable(f"{_short_str(expr)} is zero at every test point but does not simplify "
+    raise Undecidable(f"{short_str(expr)} is zero at every test point but does not simplify "
                       "to zero")
 
 
-def _short_str(expr, limit: int = 200) -> str:
+def short_str(expr, limit: int = 200) -> str:
     """str(expr), shortened; Python refuses to print integers of over 4300 digits."""
     try:
         text = str(expr)
@@ -458,5 +464,5 @@ def to_float(expr) -> float:
     """Evaluate an exact constant SymPy expression to a Python float."""
     v = sp.sympify(expr).evalf(30)
     if not v.is_number or v.has(sp.I) or not v.is_finite:
-        raise ValueError(f"{_short_str(expr)} is not a finite real number")
+        raise ValueError(f"{short_str(expr)} is not a finite real number")
     return float(v)

@@ -34,7 +34,7 @@ def _finite(M: sp.Matrix, what: str) -> sp.Matrix:
         v = sp.sympify(v)
         if not (v.is_number and v.is_finite and v.is_real is not False
                 and not v.has(sp.I, sp.zoo, sp.nan)):
-            where = f"[{i + 1}, {j + 1}]" if M.shape[1] > 1 else f"[{i + 1}]"
+            where = f" [{i + 1}, {j + 1}]" if M.shape[1] > 1 else f" [{i + 1}]"
             raise AnalysisError(f"{what}{where} is not a finite real number at the operating "
                                 f"point ({v}): the model is singular there (e.g. sqrt or log "
                                 "of a state at 0, a division by a state); choose another "

@@ -35,6 +35,7 @@ from smcgen.budgets import (
     MAX_EXPR_CHARS,
     MAX_EXPR_DEPTH,
     MAX_EXPR_NODES,
+    MAX_MINMAX_NODES,
     MAX_NESTING,
     MAX_ROOT_DIGITS,
 )
@@ -283,12 +284,14 @@ class _Builder:
         exprs = [e for e, _ in built]
         # min/max compare their arguments symbolically when built, in time that grows
         # with their size: measure them first (let helpers can make them large)
+        limit = MAX_MINMAX_NODES if sym_fn in (sp.Min, sp.Max) else MAX_EXPR_NODES
         nodes = sum(expression_size(e).nodes for e in exprs)
-        if nodes > MAX_EXPR_NODES:
+        if nodes > limit:
+            name = "MAX_MINMAX_NODES" if limit == MAX_MINMAX_NODES else "MAX_EXPR_NODES"
             raise self.fail(node, f"the arguments of {node.func.id}() have {nodes} nodes with "
                                   "the let helpers they use written out, over the budget of "
-                                  f"{MAX_EXPR_NODES} (smcgen.budgets.MAX_EXPR_NODES); use "
-                                  "fewer nested helpers")
+                                  f"{limit} (smcgen.budgets.{name}); use simpler arguments "
+                                  "or fewer nested helpers")
         vals = [v for _, v in built]
         if all(v is not None for v in vals):
             try:

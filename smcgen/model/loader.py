@@ -56,7 +56,7 @@ def _split_affine(ctx: Context, path, expr: sp.Expr, u: sp.Symbol, nominal: dict
     is refused here, before anything evaluates it.
     """
     from smcgen.budgets import BudgetExceeded
-    from smcgen.symbolic import check_exponents, float_value
+    from smcgen.symbolic import check_exponents, float_value, short_str
 
     at_op = {**{s: sp.S.Zero for s in absolute}, **nominal}
     try:
@@ -73,15 +73,14 @@ def _split_affine(ctx: Context, path, expr: sp.Expr, u: sp.Symbol, nominal: dict
     try:
         second = sp.diff(expr, u, 2)
         affine = vanishes(second.xreplace(nominal), boxes)
-    except Undecidable as exc:
-        raise ctx.error(path, f"cannot decide whether the formula is affine in the input "
-                              f"{u}: {exc}; write it as f(x) + g(x)*{u} explicitly") from None
+    except Undecidable:
+        affine = False              # e.g. abs(u): zero almost everywhere, never provably
     except BudgetExceeded as exc:
         raise ctx.error(path, str(exc)) from None
     if not affine:
         bad = [t for t in sp.Add.make_args(expr) if sp.diff(t, u, 2) != 0]
         # show the term in the user's absolute variables, not the internal deviations
-        term = str((bad[0] if bad else expr).xreplace(absolute))
+        term = short_str((bad[0] if bad else expr).xreplace(absolute))
         raise ctx.error(path, f"not affine in the input: term '{term}' is nonlinear in "
                               f"{u}; the process must read f(x) + g(x)*u (eq. 3.1): "
                               "move the nonlinearity into a state or linearize it")
