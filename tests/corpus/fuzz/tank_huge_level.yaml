@@ -1,0 +1,9 @@
+# sympy.nsolve refining the steady state of this square-root tank never returned.
+smcgen: 1
+name: tank
+parameters: {A: 1.0, k: 1}
+states: {h: 1e300}
+input: {q: 1e150}
+output: h
+equilibrium_tolerance: 1e300
+dynamics: {h: (q - k*sqrt(h))/A}
