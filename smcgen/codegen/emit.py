@@ -104,7 +104,7 @@ def _base(law: ControllerLaw, name: str, lhash: str, note: str) -> dict:
         "Y_DOC": doc_lines(f"y[{j}] = {m} (operating value {law.operating_point[m]!r})"
                            for j, m in enumerate(law.measured)),
         "STATE_DOC": doc_lines(state_doc),
-        "STATUS_DOC": Status.c_doc("${NAME}").replace("${NAME}", name),
+        "STATUS_DOC": Status.c_doc(name),
         "STATUS_DEFINES": Status.c_defines(name),
         "GUARD": f"SMCGEN_{name.upper()}_H",
         "FIELDS": "\n".join(f"    double {identifier(f.name)}[{int(f.length)}];  "

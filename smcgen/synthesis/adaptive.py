@@ -30,11 +30,10 @@ import sympy as sp
 
 from smcgen.analysis.bounds import f_max as compute_f_max
 from smcgen.errors import SynthesisError
-from smcgen.ir import (Analysis, ControllerLaw, ExprFunction, ProcessKind, RK4Function,
-                       StateField, freeze)
+from smcgen.ir import Analysis, ControllerLaw, ExprFunction, RK4Function, StateField, freeze
 from smcgen.synthesis.guards import (K_MIN, check_buffer, check_substeps, default_k_max,
                                      measurement_window)
-from smcgen.schemes import SchemeName
+from smcgen.schemes import SchemeName, get_scheme
 from smcgen.synthesis.settings import AdaptiveSettings, merge_settings
 
 __all__ = ["synthesize_adaptive", "sliding_coefficients", "A_GUARD_FRACTION",
@@ -92,7 +91,7 @@ def _settings(an: Analysis, overrides, scheme: SchemeName, cls=AdaptiveSettings)
     """The typed settings of a nonlinear scheme (``cls``) from the model's controller
     section and the overrides, with the checks the predictor and observer need."""
     model = an.model
-    if model.kind is not ProcessKind.STATE_SPACE:
+    if model.kind not in get_scheme(scheme).process_kinds:
         raise SynthesisError(f"{scheme} needs a state-space process (dynamics)")
     settings = cls.from_mapping(merge_settings(model.controller, overrides))
     ss = model.state_space

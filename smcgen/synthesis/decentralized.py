@@ -20,9 +20,9 @@ import numpy as np
 from scipy.linalg import expm
 
 from smcgen.errors import SynthesisError
-from smcgen.ir import Analysis, ControllerLaw, ProcessKind, StateField, freeze
+from smcgen.ir import Analysis, ControllerLaw, StateField, freeze
 from smcgen.synthesis.guards import check_buffer, output_window
-from smcgen.schemes import SchemeName
+from smcgen.schemes import SchemeName, get_scheme
 from smcgen.synthesis.settings import DecentralizedSettings, merge_settings
 
 __all__ = ["synthesize_decentralized"]
@@ -31,8 +31,8 @@ __all__ = ["synthesize_decentralized"]
 def synthesize_decentralized(an: Analysis, overrides: Mapping | None = None) -> ControllerLaw:
     """Build the ``decentralized_smc`` ControllerLaw; see the module docstring."""
     model = an.model
-    if model.kind is not ProcessKind.TRANSFER_MATRIX:
-        raise SynthesisError("decentralized_smc needs a transfer_matrix process")
+    if model.kind not in get_scheme(SchemeName.DECENTRALIZED).process_kinds:
+        raise SynthesisError(f"{SchemeName.DECENTRALIZED} needs a transfer_matrix process")
     settings = DecentralizedSettings.from_mapping(merge_settings(model.controller, overrides))
     ma = an.matrix
     n = len(ma.gains)

@@ -28,7 +28,7 @@ from scipy.linalg import expm
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw, ProcessKind, StateField, freeze
 from smcgen.synthesis.guards import check_buffer, output_window
-from smcgen.schemes import SchemeName
+from smcgen.schemes import SchemeName, get_scheme
 from smcgen.synthesis.settings import LinearSettings, merge_settings
 
 __all__ = ["synthesize_linear", "design_parameters"]
@@ -72,11 +72,13 @@ def _zoh(A: np.ndarray, B: np.ndarray, ts: float):
 def synthesize_linear(an: Analysis, overrides: Mapping | None = None) -> ControllerLaw:
     """Build the ``sopdt_smc`` / ``fopdt_smc`` ControllerLaw; see the module docstring."""
     model = an.model
-    settings = LinearSettings.from_mapping(merge_settings(model.controller, overrides))
-    scheme = SchemeName(settings.scheme)
+    merged = merge_settings(model.controller, overrides)
+    scheme = SchemeName(merged["scheme"])
+    if model.kind not in get_scheme(scheme).process_kinds:
+        raise SynthesisError(f"{scheme} is SISO; use {SchemeName.DECENTRALIZED} for a transfer "
+                             "matrix")
+    settings = LinearSettings.from_mapping(merged)
     sopdt = scheme is SchemeName.SOPDT
-    if model.kind is ProcessKind.TRANSFER_MATRIX:
-        raise SynthesisError(f"{scheme} is SISO; use decentralized_smc for a transfer matrix")
     p = design_parameters(an, scheme)
     if sopdt and "zeta" not in p:
         raise SynthesisError("sopdt_smc needs a SOPDT model; the design model is FOPDT "

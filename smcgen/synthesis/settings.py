@@ -137,7 +137,8 @@ class Settings:
         names = [f.name for f in fields(cls)]
         unknown = sorted(set(section) - set(names))
         if unknown:
-            raise SynthesisError(f"{path}.{unknown[0]} is not a setting here (settings: "
+            owner = f"of {section['scheme']}" if isinstance(section.get("scheme"), str) else "here"
+            raise SynthesisError(f"{path}.{unknown[0]} is not a setting {owner} (its settings: "
                                  f"{', '.join(names)})")
         values = {}
         for f in fields(cls):
