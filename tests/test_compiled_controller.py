@@ -16,6 +16,7 @@ from smcgen.pipeline import compile as compile_model
 from smcgen.pipeline import generate, load_model, synthesize
 from smcgen.runtime import StaleLibraryError, build, load
 from smcgen.runtime.loader import CompiledController
+from smcgen.schemes import Status
 from smcgen.synthesis.reference import (
     STATUS_A_GUARD,
     STATUS_BAD_MEASUREMENT,
@@ -202,6 +203,7 @@ def test_saturation_flag(ch3):
     c = load(built)
     c.step([0.144 + 0.4, 0.886 + 2.0])       # large error: command beyond |u| <= 10
     assert c.status & STATUS_SATURATED
+    assert Status.SATURATED in c.flags and Status.BAD_MEASUREMENT not in c.flags
 
 
 def test_null_pointer_is_an_error_code(ch3):

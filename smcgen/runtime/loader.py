@@ -20,6 +20,7 @@ import numpy as np
 
 from smcgen.errors import SmcgenError
 from smcgen.runtime.build import BuiltLibrary
+from smcgen.schemes import REGISTRY, SchemeName, Status
 
 __all__ = ["CompiledController", "StaleLibraryError", "load"]
 
@@ -34,7 +35,6 @@ class StaleLibraryError(SmcgenError):
 
 def _multi_loop(scheme: str) -> bool:
     """Whether a scheme's NAME_set_setpoint takes a loop index (the registry's flag)."""
-    from smcgen.schemes import REGISTRY, SchemeName
     try:
         return REGISTRY[SchemeName(scheme)].multi_loop
     except ValueError:
@@ -127,6 +127,11 @@ class CompiledController:
         self._up = ctypes.addressof(self._u)
         self.status = 0
         self.reset()
+
+    @property
+    def flags(self) -> Status:
+        """The status bits of the last step (``status``) as :class:`~smcgen.schemes.Status`."""
+        return Status(self.status)
 
     @property
     def library(self):
