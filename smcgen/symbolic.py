@@ -372,7 +372,12 @@ def numeric_function(args, expr, module: str = "numpy"):
 
 
 def _value(expr: sp.Expr, point: dict, prec: int = _PREC):
-    v = expr.xreplace(point).evalf(prec)
+    if any(p.is_Pow and not p.exp.is_Number for p in _postorder(expr)):
+        # a symbolic exponent at a rational point is an exact root of a rational, which
+        # SymPy searches by factoring without bound: substitute numerically instead
+        v = expr.evalf(prec, subs=point)
+    else:
+        v = expr.xreplace(point).evalf(prec)
     if not v.is_number:
         raise Undecidable(f"could not evaluate {short_str(expr)} numerically")
     return v

@@ -12,6 +12,7 @@ identity the ε-redesign uses, in the same 40-digit arithmetic.
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -32,8 +33,11 @@ def _finite(M: sp.Matrix, what: str) -> sp.Matrix:
     """M if every entry is a finite real number, else an AnalysisError naming ``what``."""
     for (i, j), v in np.ndenumerate(np.array(M.tolist(), dtype=object)):
         v = sp.sympify(v)
-        if not (v.is_number and v.is_finite and v.is_real is not False
-                and not v.has(sp.I, sp.zoo, sp.nan)):
+        try:
+            ok = v.is_number and math.isfinite(float(v))
+        except (TypeError, ValueError, OverflowError):
+            ok = False              # complex, or DiracDelta(0) from the slope of sign()
+        if not ok:
             where = f" [{i + 1}, {j + 1}]" if M.shape[1] > 1 else f" [{i + 1}]"
             raise AnalysisError(f"{what}{where} is not a finite real number at the operating "
                                 f"point ({v}): the model is singular there (e.g. sqrt or log "

@@ -259,6 +259,10 @@ class _Builder:
                 if va != 0.0 and vb * math.log10(abs(va)) > math.log10(MAX_CONSTANT):
                     raise self.fail(node, "constant power is too large for a double; "
                                           "check the formula")
+                if va != 0.0 and vb * math.log10(abs(va)) < -math.log10(MAX_CONSTANT):
+                    # exact, it would have thousands of digits; as a double it is zero
+                    raise self.fail(node, "constant power is too small for a double (below "
+                                          f"{1 / MAX_CONSTANT:g}); check the formula")
                 value = self.check_const(node, va ** vb, "power")
                 if vb != int(vb) and not (_short(a) and _short(b)):
                     # SymPy looks for exact roots of a rational with dozens of digits
