@@ -18,6 +18,7 @@ model's step response (SPEC §3.7).
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 
@@ -81,7 +82,8 @@ class CamachoSMC:
         self.integral = 0.0
         self.x_prev = None
         self.ym = 0.0
-        self.hist = [0.0] * self.steps       # model outputs y_m(t − kTs)
+        # model outputs y_m(t − kTs), oldest first; a deque keeps a step O(1) for long delays
+        self.hist = deque([0.0] * self.steps, maxlen=self.steps)
         self.u_last = 0.0
         self.status = 0
 
@@ -103,7 +105,7 @@ class CamachoSMC:
         self.status = int(Status.SATURATED) if (u > self.hi or u < self.lo) else 0
         u = min(max(u, self.lo), self.hi)
         # advance the internal model (delay-free FOPDT, exact ZOH) and its delay line
-        self.hist = self.hist[1:] + [self.ym]
+        self.hist.append(self.ym)             # drops the oldest
         self.ym = self.phi * self.ym + self.K * (1 - self.phi) * u
         self.state = {"delta": S, "k_hat": 0.0}
         self.u_last = u

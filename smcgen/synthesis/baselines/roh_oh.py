@@ -13,6 +13,7 @@ reports.
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 from scipy.linalg import expm
@@ -45,7 +46,8 @@ class RohOhSMC:
     def reset(self):
         self.xs = np.zeros(2)
         self.xt = np.zeros(2)
-        self.hist = [0.0] * max(self.steps, 1)
+        # delayed commands, oldest first; a deque keeps a step O(1) for long delays
+        self.hist = deque([0.0] * max(self.steps, 1), maxlen=max(self.steps, 1))
         self.y_prev = None
         self.r = 0.0
         self.status = 0
@@ -67,7 +69,8 @@ class RohOhSMC:
         self.status = int(Status.SATURATED) if (u > self.hi or u < self.lo) else 0
         u = min(max(u, self.lo), self.hi)
         ud = self.hist[0] if self.steps > 0 else u
-        self.hist = (self.hist[1:] + [u]) if self.steps > 0 else self.hist
+        if self.steps > 0:
+            self.hist.append(u)                # drops the oldest
         self.xs = self.phi @ self.xs + self.gam * u
         self.xt = self.phi @ self.xt + self.gam * ud
         self.state = {"delta": delta, "k_hat": 0.0}
