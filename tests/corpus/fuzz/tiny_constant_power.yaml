@@ -1,4 +1,4 @@
-# A 30 000-digit constant; printing it in a message raised ValueError.
+# (2.2e-302)**100: a 30 000-digit constant; printing it in a message raised ValueError.
 smcgen: 1
 name: m
 parameters: {k: 0.5, n: 3}
