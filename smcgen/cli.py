@@ -240,8 +240,8 @@ def _resolved_settings(an):
     """The controller settings with defaults filled (model-format §3), or a note why not."""
     from smcgen.ir import thaw
     from smcgen.pipeline import synthesize
-    from smcgen.synthesis import SCHEMES
-    if an.model.controller is None or an.model.controller.get("scheme") not in SCHEMES:
+    from smcgen.schemes import scheme_names
+    if an.model.controller is None or an.model.controller.get("scheme") not in scheme_names():
         return None, None
     try:
         law = synthesize(an)

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from smcgen.errors import SynthesisError
 from smcgen.pipeline import analyze, compile, load_model, synthesize
+from smcgen.schemes import get_scheme
 
 __all__ = ["controller_dir", "compile_runner", "check_plant_steps", "run_scenario", "simulate",
            "fastest_rate", "matrix_plant", "matrix_setpoint", "scenario_setpoint"]
@@ -169,7 +170,7 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
         settings = dict(ctrl.manifest["settings"])
         measured = list(ctrl.manifest["measured"])
     value, at = scenario_setpoint(sc)
-    if value != 0.0 and settings["scheme"] not in ("sopdt_smc", "fopdt_smc"):
+    if value != 0.0 and not get_scheme(settings["scheme"]).tracks_setpoint:
         raise SynthesisError(f"scenario {name}: setpoint changes are not supported by "
                              f"{settings['scheme']} (a regulator); remove 'setpoint'")
     plant = plant_for_scenario(model, sc, measured)

@@ -334,7 +334,7 @@ def test_concurrent_compiles_of_one_name_into_one_folder(tmp_path):
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
              for p in (a, b, a, b)]
     outs = [p.communicate(timeout=600) for p in procs]
-    for p, (so, se) in zip(procs, outs):
+    for p, (_so, se) in zip(procs, outs):
         assert p.returncode == 0, se
     assert [float(o[0]) for o in outs] == [0.01, 0.005, 0.01, 0.005]
     leftovers = [p.name for p in (tmp_path / "out").iterdir() if p.name.endswith(".tmp")

@@ -23,6 +23,7 @@ from scipy import optimize, signal
 
 from smcgen.errors import ModelError
 from smcgen.ir import StepResponse, TransferFunction
+from smcgen.schemes import SchemeName
 
 __all__ = ["Identified", "identify", "step_from_data", "step_from_tf", "KINDS", "nrmse"]
 
@@ -200,17 +201,18 @@ def model_text(res: Identified, name: str, time_unit: str, input_limits=None) ->
     p = res.params
     if res.kind == "fopdt":
         tf = f"{{K: {p['K']:.6g}, tau: {p['tau']:.6g}, theta: {p['theta']:.6g}}}"
-        scheme, lag, theta = "fopdt_smc", p["tau"], p["theta"]
+        scheme, lag, theta = SchemeName.FOPDT.value, p["tau"], p["theta"]
         sliding = f"{{c: [{0.1 / p['tau']:.4g}, 1.0]}}   # starting point; tune (2.26)"
     elif res.kind == "sopdt":
         tf = (f"{{K: {p['K']:.6g}, tau: {p['tau']:.6g}, zeta: {p['zeta']:.6g}, "
               f"theta: {p['theta']:.6g}}}")
-        scheme, lag, theta = "sopdt_smc", p["tau"], p["theta"]
+        scheme, lag, theta = SchemeName.SOPDT.value, p["tau"], p["theta"]
         sliding = "{Q: [[1.0, 0.0], [0.0, 1.0]]}   # optimal surface (2.14); tune Q"
     else:
         tf = (f"{{b2: {p['b2']:.6g}, b1: {p['b1']:.6g}, a2: {p['a2']:.6g}, a1: {p['a1']:.6g}, "
               f"theta: {p['theta']:.6g}}}")
-        scheme, lag, theta = "sopdt_smc", 1 / math.sqrt(p["a1"]), p["theta"] + p["b2"] / p["b1"]
+        scheme, lag, theta = (SchemeName.SOPDT.value, 1 / math.sqrt(p["a1"]),
+                              p["theta"] + p["b2"] / p["b1"])
         sliding = "{Q: [[1.0, 0.0], [0.0, 1.0]]}   # optimal surface (2.14); tune Q"
     ts = float(f"{max(min(lag, theta if theta > 0 else lag) / 20, 1e-6):.2g}")
     steps = max(1, round(theta / ts)) if theta > 0 else 0

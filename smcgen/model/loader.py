@@ -12,6 +12,7 @@ references in the controller and scenario sections.
 from __future__ import annotations
 
 import hashlib
+import keyword
 from collections.abc import Mapping
 from pathlib import Path as FsPath
 
@@ -112,6 +113,18 @@ def _largest_term(expr: sp.Expr, point: dict) -> float:
 _NOT_REAL = (sp.I, sp.zoo, sp.nan, sp.oo)
 
 
+def _exponents_ok(ctx: Context, path, expr, point: dict, boxes: dict, what: str) -> None:
+    """Every exponent of ``expr`` within budget once ``point`` is substituted (the output
+    and eta get the check the balances get in _split_affine: ``CB**n`` with ``n: -1e9``
+    would make SymPy compute 0.9**-1e9 exactly)."""
+    from smcgen.budgets import BudgetExceeded
+    from smcgen.symbolic import check_exponents
+    try:
+        check_exponents(expr, point, boxes, what=what)
+    except BudgetExceeded as exc:
+        raise ctx.error(path, str(exc)) from None
+
+
 def _finite_at(ctx: Context, path, exprs, point: dict, what: str, nominal=None) -> None:
     """Raise a located error unless every expression is a finite real number at ``point``
     and, with the ``nominal`` parameter values alone, has no complex or infinite constant.
@@ -140,6 +153,10 @@ def _check_names(ctx: Context, data: dict) -> None:
             path = (section, name)
             if name in _RESERVED:
                 raise ctx.error(path, f"'{name}' is a function name; rename it", at_key=True)
+            if keyword.iskeyword(name):
+                raise ctx.error(path, f"'{name}' is a reserved word of the expression syntax "
+                                      f"(Python's '{name}'); rename it, e.g. '{name}_'",
+                                at_key=True)
             if name.endswith("_op"):
                 raise ctx.error(path, f"names ending in '_op' are reserved for operating-point "
                                       f"constants; rename '{name}'", at_key=True)
@@ -250,6 +267,7 @@ def _state_space(ctx: Context, data: dict, params: dict, psyms: dict, uncertain:
     if H.has(u):
         raise ctx.error(("output",), f"the output depends on the input '{uname}'; it must "
                                      "be a function of the states only")
+    _exponents_ok(ctx, ("output",), H, {**zero, **nominal}, boxes, "the formula")
     H_op = H.xreplace({**zero, **nominal})
     _finite_at(ctx, ("output",), (H_op, H), {**zero, **nominal}, "the output", nominal)
     h = H - H_op
@@ -263,6 +281,8 @@ def _state_space(ctx: Context, data: dict, params: dict, psyms: dict, uncertain:
             e = ctx.expr(("normal_form", "eta", i), names)
             if e.has(u):
                 raise ctx.error(("normal_form", "eta", i), "eta must not depend on the input")
+            _exponents_ok(ctx, ("normal_form", "eta", i), e, {**zero, **nominal}, boxes,
+                          "the formula")
             eta_list.append(e - e.xreplace({**zero, **nominal}))
         eta = tuple(eta_list)
     op_float = {k: to_float(v) for k, v in op_exact.items()}

@@ -25,8 +25,13 @@ __all__ = ["MODEL_SCHEMA", "SCHEMES", "CONTROLLER", "validate_structure",
 #: ``smcgen.codegen.plant.MAX_DISTURBANCES``; a test keeps the two equal).
 MAX_DISTURBANCES = 16
 
-NAME = r"^[A-Za-z][A-Za-z0-9_]*$"
-MODEL_NAME = r"^[a-z][a-z0-9_]*$"
+# \Z, not $: jsonschema searches with Python's re, where $ also matches before a trailing
+# newline ("ch3\n" would pass and reach the generated C as part of an identifier).
+NAME = r"^[A-Za-z][A-Za-z0-9_]*\Z"
+MODEL_NAME = r"^[a-z][a-z0-9_]*\Z"
+#: One line of text without control characters: title and time_unit reach C comments.
+ONE_LINE = r"^[^\x00-\x1f\x7f\x80-\x9f\u2028\u2029]*\Z"
+_line = {"type": "string", "pattern": ONE_LINE, "maxLength": 200}
 
 _num = {"type": "number"}
 _pos = {"type": "number", "exclusiveMinimum": 0}
@@ -161,9 +166,9 @@ MODEL_SCHEMA = {
     "properties": {
         "smcgen": {"const": 1},
         "name": {"type": "string", "pattern": MODEL_NAME, "maxLength": 48},
-        "title": {"type": "string"},
+        "title": _line,
         "description": {"type": "string"},
-        "time_unit": {"type": "string"},
+        "time_unit": _line | {"maxLength": 40},
         "parameters": _map(_numexpr),
         "uncertain": _map(_obj({"nominal": _numexpr, "range": _pair}, ("nominal", "range"))),
         "states": _map(_numexpr, 1),
@@ -238,6 +243,10 @@ def _message(err: jsonschema.ValidationError) -> tuple[str, tuple, bool]:
         bad = next((k for k in inst if not isinstance(k, str)), None)
         return ("names must start with a letter and use only letters, digits and '_'"
                 + (f" (found {bad!r})" if bad else ""), path, True)
+    if v == "pattern" and err.validator_value == ONE_LINE:
+        bad = next((c for c in inst if re.fullmatch(ONE_LINE, c) is None), "?")
+        return (f"must be one line of text without control characters (found U+{ord(bad):04X});"
+                " write it on one line", path, False)
     if v == "pattern" and path and isinstance(inst, str):
         return (f"{inst!r} is not a valid name; use a letter followed by letters, digits "
                 "or '_'" + (" (lower case only)" if err.validator_value == MODEL_NAME else ""),

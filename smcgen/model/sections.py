@@ -14,6 +14,7 @@ from smcgen.errors import ModelError
 from smcgen.ir import TFForm, TransferFunction, freeze
 from smcgen.model.expr import ExprError, parse_expr
 from smcgen.model.yamlsafe import Document, format_path
+from smcgen.schemes import get_scheme, scheme_names
 from smcgen.symbolic import to_float
 
 __all__ = ["Context", "parse_transfer_function", "transfer_function_from_spec",
@@ -287,7 +288,7 @@ def _check_process_kind(ctx: Context, data: dict, name: str, sc: dict, params: d
     scheme = (sc.get("controller") or {}).get("scheme",
                                               (data.get("controller") or {}).get("scheme"))
     if not matrix and not sc.get("open_loop") and value not in (None, 0) \
-            and scheme not in (None, "sopdt_smc", "fopdt_smc"):
+            and scheme in scheme_names() and not get_scheme(scheme).tracks_setpoint:
         raise ctx.error(base + ("setpoint",), f"{scheme} is a regulator (it holds the "
                         "operating point): setpoint changes are for the ch. 2 schemes; "
                         "remove 'setpoint'", at_key=True)

@@ -14,6 +14,7 @@ import re
 import textwrap
 from pathlib import Path
 
+from smcgen.schemes import Status
 from smcgen.sim.files import Staged, unique_filenames
 from smcgen.sim.plots import scenario_png
 
@@ -63,8 +64,7 @@ def metrics_markdown(title: str, results: dict, scenarios) -> str:
             lines.append("| " + " | ".join(row) + " |")
     lines += ["", "iae, ise: integral of |e|, e²; settling_time: within 2 % of the initial error "
               "for the rest of the horizon (— if never); tv_u: total variation of u "
-              "(chattering); u in deviation units; status_flags: 1 bad measurement held, "
-              "2 saturated, 4 division guard."]
+              f"(chattering); u in deviation units; status_flags: {Status.describe()}."]
     return "\n".join(lines) + "\n"
 
 

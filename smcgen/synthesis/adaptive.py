@@ -31,9 +31,14 @@ import sympy as sp
 from smcgen.analysis.bounds import f_max as compute_f_max
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw, ExprFunction, RK4Function, StateField, freeze
-from smcgen.synthesis.guards import (K_MIN, check_buffer, check_substeps, default_k_max,
-                                     measurement_window)
 from smcgen.schemes import SchemeName, get_scheme
+from smcgen.synthesis.guards import (
+    K_MIN,
+    check_buffer,
+    check_substeps,
+    default_k_max,
+    measurement_window,
+)
 from smcgen.synthesis.settings import AdaptiveSettings, merge_settings
 
 __all__ = ["synthesize_adaptive", "sliding_coefficients", "A_GUARD_FRACTION",
@@ -200,7 +205,8 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, *, de
     measured_names = po.measured_names
     resolved = {
         "scheme": scheme.value, "sample_time": ts, "sliding": {"c": list(c)}, "beta": beta,
-        "gain": {"k0": k0, "gamma": gamma, "k_max": k_max}, "bounds": {"f_max": f_max, "b_min": b_min},
+        "gain": {"k0": k0, "gamma": gamma, "k_max": k_max},
+        "bounds": {"f_max": f_max, "b_min": b_min},
         "predictor": ({"delay": steps * ts, "samples": steps} if use_pred else None),
         "observer": observer, "input_limits": [lo, hi], "a_guard": a_guard,
         "rk4_substeps": substeps, "title": model.title, "time_unit": model.time_unit,

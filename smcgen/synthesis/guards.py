@@ -24,7 +24,6 @@ identically.
 """
 from __future__ import annotations
 
-import math
 import sys
 
 from smcgen.errors import SynthesisError

@@ -27,8 +27,8 @@ from scipy.linalg import expm
 
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw, ProcessKind, StateField, freeze
-from smcgen.synthesis.guards import check_buffer, output_window
 from smcgen.schemes import SchemeName, get_scheme
+from smcgen.synthesis.guards import check_buffer, output_window
 from smcgen.synthesis.settings import LinearSettings, merge_settings
 
 __all__ = ["synthesize_linear", "design_parameters"]

@@ -1,0 +1,6 @@
+smcgen: 1
+name: "tank\n"
+states: {h: 2.0}
+input: {q: 1.0}
+output: h
+dynamics: {h: -0.5*h + q}
