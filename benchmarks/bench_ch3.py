@@ -92,9 +92,9 @@ def main() -> None:
         t_ref = median_time(lambda: [ref.step(y) for _ in range(n_ref)]) / n_ref
         # the reference integrates the delayed model (3.20b) as printed; the C reads it from
         # the x* history (decision 21): time that integration to show both comparisons
-        from smcgen.synthesis.reference import _rk4
+        from smcgen.synthesis.reference import rk4
         xt0 = list(ref.xt)
-        t_xt = median_time(lambda: [_rk4(ref._rhs, xt0, 0.1, ref._h, ref._steps)
+        t_xt = median_time(lambda: [rk4(ref._rhs, xt0, 0.1, ref._h, ref._steps)
                                     for _ in range(n_ref)]) / n_ref
         n_ffi = int(200000 * scale)
         step = ctrl.step

@@ -17,12 +17,10 @@ Examples
 ... output: h
 ... dynamics: {h: -h + q}
 ... ''')
->>> m.analyze().relative_degree
+>>> smcgen.analyze(m).relative_degree
 1
 """
-__version__ = "0.1.0"
-
-from smcgen.errors import (  # noqa: E402
+from smcgen.errors import (
     AnalysisError,
     BuildError,
     CodegenError,
@@ -31,6 +29,7 @@ from smcgen.errors import (  # noqa: E402
     SmcgenError,
     SynthesisError,
 )
+from smcgen.version import __version__
 
 _LAZY = {
     "load_model": "smcgen.pipeline", "analyze": "smcgen.pipeline",

@@ -11,8 +11,8 @@ import json
 import sys
 import traceback
 
-from smcgen import __version__
 from smcgen.errors import AnalysisError, ModelError, SmcgenError, SynthesisError
+from smcgen.version import __version__
 
 __all__ = ["main"]
 
@@ -280,8 +280,8 @@ def _analyze(args) -> int:
 def _compile(args) -> int:
     from pathlib import Path
 
-    from smcgen.pipeline import _model_name, compile
-    name = _model_name(Path(args.model)) or "model"
+    from smcgen.pipeline import compile, model_name
+    name = model_name(Path(args.model)) or "model"
     out = _folder(args.out, Path("build") / name)
     ctrl = compile(args.model, out)
     man = ctrl.manifest

@@ -152,16 +152,6 @@ class ProcessModel:
         line = self.lines.get(path)
         return f"{self.source}:{line}" if line else self.source
 
-    def analyze(self):
-        """Run the analysis stage; see :func:`smcgen.pipeline.analyze`."""
-        from smcgen.pipeline import analyze
-        return analyze(self)
-
-    def compile(self, out_dir, **options):
-        """Synthesize, generate, build and load the controller (:func:`smcgen.pipeline.compile`)."""
-        from smcgen.pipeline import compile as compile_
-        return compile_(self, out_dir, **options)
-
 
 @dataclass(frozen=True)
 class Linearization:

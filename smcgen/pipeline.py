@@ -12,13 +12,13 @@ import hashlib
 import json
 from pathlib import Path
 
-from smcgen import __version__
 from smcgen.errors import AnalysisError, CodegenError, SynthesisError
+from smcgen.version import __version__
 
 # Scenario runs live in smcgen.scenarios; re-exported here (lazily, see __getattr__).
 _FROM_SCENARIOS = ("compile_runner", "controller_dir", "run_scenario", "simulate")
 __all__ = ["load_model", "analyze", "synthesize", "generate", "compile", "model_hash",
-           "model_hash_of_file", "regenerate", *_FROM_SCENARIOS]
+           "model_hash_of_file", "model_name", "regenerate", *_FROM_SCENARIOS]
 
 _VERSIONS = {"casadi": "3.8.2", "sympy": "1.14.0"}   # pinned in pyproject.toml
 
@@ -114,7 +114,7 @@ def compile(model, out_dir, overrides=None, compiler=None):
     from smcgen.runtime import build, build_lock, cached_build, load
     if isinstance(model, (str, Path)):
         path = Path(model)
-        name = _model_name(path)
+        name = model_name(path)
         if name is not None:
             with build_lock(out_dir, name):
                 hit = cached_build(out_dir, name, model_hash_of_file(path, overrides))
@@ -167,7 +167,7 @@ def regenerate(models_dir="models", generated_dir="generated", check=False) -> l
     return out
 
 
-def _model_name(path: Path) -> str | None:
+def model_name(path: Path) -> str | None:
     """The model's ``name:`` by a cheap textual scan (only to locate its cache entry)."""
     try:
         with open(path, encoding="utf-8", errors="replace") as fh:

@@ -23,11 +23,11 @@ dynamics:
 
 def test_missing_eta_for_minimum_phase_output_says_how_to_supply_it():
     with pytest.raises(AnalysisError, match=r"normal_form: \{eta: \[\.\.\.\]\}"):
-        smcgen.load_model_text(TWO_STATE).analyze()
+        smcgen.analyze(smcgen.load_model_text(TWO_STATE))
 
 
 def test_given_eta_is_verified_and_used():
-    an = smcgen.load_model_text(TWO_STATE + "normal_form: {eta: [z*exp(-x)]}\n").analyze()
+    an = smcgen.analyze(smcgen.load_model_text(TWO_STATE + "normal_form: {eta: [z*exp(-x)]}\n"))
     assert an.normal_form.eta_source == "given"
     assert an.normal_form.zd_eigenvalues[0].real == pytest.approx(-2.0, rel=1e-12)
     assert an.minimum_phase is True
@@ -35,19 +35,19 @@ def test_given_eta_is_verified_and_used():
 
 def test_wrong_eta_is_refused():
     with pytest.raises(AnalysisError, match=r"does not satisfy L_g η = 0"):
-        smcgen.load_model_text(TWO_STATE + "normal_form: {eta: [z]}\n").analyze()
+        smcgen.analyze(smcgen.load_model_text(TWO_STATE + "normal_form: {eta: [z]}\n"))
 
 
 def test_eta_count_must_match():
     with pytest.raises(AnalysisError, match="needs 1"):
-        smcgen.load_model_text(TWO_STATE + "normal_form: {eta: [z, x]}\n").analyze()
+        smcgen.analyze(smcgen.load_model_text(TWO_STATE + "normal_form: {eta: [z, x]}\n"))
 
 
 def test_relative_degree_zero_only_at_operating_point_is_reported():
     # L_g h = x: not identically zero, but zero at the operating point x = 0
     text = ("smcgen: 1\nname: m\nstates: {x: 0, z: 0}\ninput: {u: 0}\noutput: x\n"
             "dynamics:\n  x: -x + x*u + z\n  z: -z + u\n")
-    an = smcgen.load_model_text(text).analyze()
+    an = smcgen.analyze(smcgen.load_model_text(text))
     assert an.relative_degree == 1 and an.lg_at_op == 0.0
     assert any("vanishes at the operating point" in n for n in an.notes)
 
@@ -57,7 +57,7 @@ def test_unmatched_uncertainty():
     text = ("smcgen: 1\nname: m\nuncertain: {e: {nominal: 0.1, range: [0, 0.2]}}\n"
             "states: {x: 0, z: 0}\ninput: {u: 0}\noutput: x\n"
             "dynamics:\n  x: -x + z\n  z: -z + u\nuncertainty:\n  x: e*x\n")
-    an = smcgen.load_model_text(text).analyze()
+    an = smcgen.analyze(smcgen.load_model_text(text))
     assert (an.relative_degree, an.kappa, an.w) == (2, 1, None)
     assert an.matching == "unmatched"
 

@@ -142,7 +142,7 @@ def test_zero_polynomial_roots_equal_python_control_zeros(n, data):
     # well-conditioned zeros only: distinct and finite
     assume(all(abs(z) < 1e3 for z in theirs))
     assume(all(abs(a - b) > 1e-2 for i, a in enumerate(theirs) for b in theirs[i + 1:]))
-    an = smcgen.load_model_text(_linear_model_text(A, B, C)).analyze()
+    an = smcgen.analyze(smcgen.load_model_text(_linear_model_text(A, B, C)))
     assert _same_roots(an.linearization.zeros, theirs)
     # a zero on the imaginary axis (python-control returns it with roundoff) is not min. phase
     assert an.minimum_phase == bool(all(z.real < -1e-9 for z in theirs))

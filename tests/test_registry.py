@@ -73,7 +73,8 @@ def test_schemes_module_imports_no_stage():
     out = subprocess.run([sys.executable, "-c", "import sys, smcgen.schemes; print(sorted("
                           "m for m in sys.modules if m.startswith(('smcgen', 'sympy', "
                           "'casadi'))))"], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "['smcgen', 'smcgen.errors', 'smcgen.ir', 'smcgen.schemes']"
+    assert out.stdout.strip() == ("['smcgen', 'smcgen.errors', 'smcgen.ir', 'smcgen.schemes', "
+                                   "'smcgen.version']")
 
 
 def test_settings_schema_equals_the_model_schema():

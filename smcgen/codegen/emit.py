@@ -21,7 +21,6 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from smcgen import __version__
 from smcgen.codegen.casadi_bridge import casadi_function
 from smcgen.codegen.cstrings import comment, identifier, string_literal
 from smcgen.codegen.ctext import (
@@ -36,6 +35,7 @@ from smcgen.codegen.ctext import (
 from smcgen.errors import CodegenError, SmcgenError
 from smcgen.ir import ControllerLaw, GeneratedCode, thaw
 from smcgen.schemes import Status, get_scheme
+from smcgen.version import __version__
 
 __all__ = ["generate", "law_hash", "casadi_static", "resolve_flags"]
 

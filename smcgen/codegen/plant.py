@@ -14,12 +14,12 @@ from pathlib import Path
 
 import casadi as ca
 
-from smcgen import __version__
 from smcgen.codegen.casadi_bridge import to_casadi
 from smcgen.codegen.ctext import c_float as _f
 from smcgen.codegen.ctext import casadi_static
 from smcgen.codegen.ctext import template as _template
 from smcgen.ir import ControllerLaw
+from smcgen.version import __version__
 
 __all__ = ["generate_runner", "generate_matrix_runner", "MAX_DISTURBANCES"]
 

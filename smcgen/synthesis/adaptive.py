@@ -42,7 +42,7 @@ from smcgen.synthesis.guards import (
 from smcgen.synthesis.settings import AdaptiveSettings, merge_settings
 
 __all__ = ["synthesize_adaptive", "sliding_coefficients", "A_GUARD_FRACTION",
-           "predictor_observer", "E"]
+           "predictor_observer", "resolve_settings", "E"]
 
 #: |a(x̂)| below this fraction of |a(0)| triggers the division guard.
 A_GUARD_FRACTION = 1e-3
@@ -92,7 +92,7 @@ def sliding_coefficients(spec: Mapping | None, rho: int) -> tuple:
 E = sp.Symbol("E_seom", positive=True)   # e^{-λ_s t}, an input of the law (SEOM, 4.11)
 
 
-def _settings(an: Analysis, overrides, scheme: SchemeName, cls=AdaptiveSettings):
+def resolve_settings(an: Analysis, overrides, scheme: SchemeName, cls=AdaptiveSettings):
     """The typed settings of a nonlinear scheme (``cls``) from the model's controller
     section and the overrides, with the checks the predictor and observer need."""
     model = an.model
@@ -119,7 +119,7 @@ def _settings(an: Analysis, overrides, scheme: SchemeName, cls=AdaptiveSettings)
 
 def synthesize_adaptive(an: Analysis, overrides: Mapping | None = None) -> ControllerLaw:
     """Build the ``adaptive_smc`` ControllerLaw; see the module docstring."""
-    settings = _settings(an, overrides, SchemeName.ADAPTIVE)
+    settings = resolve_settings(an, overrides, SchemeName.ADAPTIVE)
     if not an.minimum_phase or an.normal_form is None:
         raise SynthesisError("the output is not minimum phase (or its normal form is unknown): "
                              "adaptive_smc would destabilize the zero dynamics; use seom_smc")

@@ -42,8 +42,8 @@ from smcgen.ir import Analysis, ControllerLaw, ExprFunction, StateField, freeze
 from smcgen.schemes import SchemeName
 from smcgen.synthesis.adaptive import (
     A_GUARD_FRACTION,
-    _settings,
     predictor_observer,
+    resolve_settings,
     sliding_coefficients,
 )
 from smcgen.synthesis.settings import NfcSettings
@@ -78,7 +78,7 @@ def table_5_1_weights(n: int) -> np.ndarray:
 
 def synthesize_nfc(an: Analysis, overrides: Mapping | None = None) -> ControllerLaw:
     """Build the ``smc_nfc`` ControllerLaw; see the module docstring."""
-    settings = _settings(an, overrides, SchemeName.NFC, NfcSettings)
+    settings = resolve_settings(an, overrides, SchemeName.NFC, NfcSettings)
     if not an.minimum_phase or an.normal_form is None:
         raise SynthesisError("the output is not minimum phase (or its normal form is unknown): "
                              "smc_nfc needs stable zero dynamics (5.66)")

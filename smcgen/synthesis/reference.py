@@ -17,7 +17,7 @@ from smcgen.ir import ControllerLaw
 from smcgen.schemes import SchemeName, Status, get_scheme
 
 __all__ = ["ReferenceController", "LinearReference", "DecentralizedReference",
-           "make_reference", "hold_and_clip", "STATUS_BAD_MEASUREMENT", "STATUS_SATURATED",
+           "make_reference", "hold_and_clip", "rk4", "STATUS_BAD_MEASUREMENT", "STATUS_SATURATED",
            "STATUS_A_GUARD"]
 
 # the status bits (defined once, smcgen.schemes.Status), under their former names
@@ -26,7 +26,8 @@ STATUS_SATURATED = Status.SATURATED
 STATUS_A_GUARD = Status.A_GUARD
 
 
-def _rk4(rhs, x, u, h, steps):
+def rk4(rhs, x, u, h, steps):
+    """``steps`` classical Runge-Kutta steps of ``h`` from ``x`` under ``u`` (the C's RK4)."""
     for _ in range(steps):
         k1 = rhs(x, u)
         k2 = rhs([xi + 0.5 * h * ki for xi, ki in zip(x, k1)], u)
@@ -109,10 +110,10 @@ class NonlinearReferenceBase:
             m = self.meas[0]
             ym = float(y[0]) - self.xop[m] if valid else self.xo[m]
             obs = self._obs
-            self.xo = _rk4(lambda xv, uv: obs(xv, uv, [ym]), self.xo, ud, self._h, self._steps)
+            self.xo = rk4(lambda xv, uv: obs(xv, uv, [ym]), self.xo, ud, self._h, self._steps)
         if self.i["USE_PRED"]:
-            self.xs = _rk4(self._rhs, self.xs, cmd, self._h, self._steps)
-            self.xt = _rk4(self._rhs, self.xt, ud, self._h, self._steps)
+            self.xs = rk4(self._rhs, self.xs, cmd, self._h, self._steps)
+            self.xt = rk4(self._rhs, self.xt, ud, self._h, self._steps)
 
 
 class ReferenceController(NonlinearReferenceBase):

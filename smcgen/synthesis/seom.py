@@ -29,7 +29,7 @@ from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw
 from smcgen.schemes import SchemeName
 from smcgen.symbolic import Undecidable, vanishes
-from smcgen.synthesis.adaptive import E, _settings, assemble, sliding_coefficients
+from smcgen.synthesis.adaptive import E, assemble, resolve_settings, sliding_coefficients
 from smcgen.synthesis.settings import SeomSettings
 
 __all__ = ["synthesize_seom"]
@@ -37,7 +37,7 @@ __all__ = ["synthesize_seom"]
 
 def synthesize_seom(an: Analysis, overrides: Mapping | None = None) -> ControllerLaw:
     """Build the ``seom_smc`` ControllerLaw; see the module docstring."""
-    settings = _settings(an, overrides, SchemeName.SEOM, SeomSettings)
+    settings = resolve_settings(an, overrides, SchemeName.SEOM, SeomSettings)
     se = an.seom
     if se is None or se.epsilon is None:
         raise SynthesisError("seom_smc needs the zero assignment of the analysis (ε); "

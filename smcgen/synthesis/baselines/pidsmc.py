@@ -25,7 +25,7 @@ import math
 import numpy as np
 import sympy as sp
 
-from smcgen.synthesis.reference import STATUS_SATURATED, _rk4
+from smcgen.synthesis.reference import STATUS_SATURATED, rk4
 
 __all__ = ["PidSmc", "DEFAULTS"]
 
@@ -96,7 +96,7 @@ class PidSmc:
             m = self.meas[0]
             ym = float(y[0]) - self.xop[m]
             obs = self._obs
-            self.xo = _rk4(lambda xv, uv: obs(xv, uv, [ym]), self.xo, u, self._h, self._steps)
+            self.xo = rk4(lambda xv, uv: obs(xv, uv, [ym]), self.xo, u, self._h, self._steps)
         self.u_last = u
         self.status = int(flags)
         self.state = {"delta": s, "k_hat": self.kp}
