@@ -183,8 +183,8 @@ def _identify(args) -> int:
     from pathlib import Path
 
     from smcgen.errors import ModelError
+    from smcgen.files import Staged
     from smcgen.model.identify import identify, model_text, plot_fit, step_from_data, step_from_tf
-    from smcgen.sim.files import Staged
     path = Path(args.data)
     if args.out and args.plot and Path(args.out).absolute() == Path(args.plot).absolute():
         raise _UsageError(f"--out and --plot both name {args.out}; give two files")
@@ -336,7 +336,7 @@ def main(argv=None) -> int:
         debug = args.debug
         return _run(args)
     except KeyboardInterrupt:
-        # Ctrl-C: every file smcgen writes is renamed into place whole (smcgen.sim.files),
+        # Ctrl-C: every file smcgen writes is renamed into place whole (smcgen.files),
         # so stopping here leaves the previous report or none, and no temporary files
         if debug:
             traceback.print_exc()

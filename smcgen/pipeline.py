@@ -43,7 +43,7 @@ _FINGERPRINT: list = []
 
 #: Parts of smcgen whose code determines the emitted C (the CLI, simulator and
 #: reports do not): a change to any of them invalidates cached and generated code.
-_CODE_PARTS = ("model", "analysis", "synthesis", "codegen", "ir.py", "symbolic.py",
+_CODE_PARTS = ("model", "analysis", "synthesis", "codegen", "ir.py", "symbolic.py", "settings.py",
                "runtime/build.py")
 
 

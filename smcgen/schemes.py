@@ -31,7 +31,8 @@ from importlib import import_module
 from smcgen.errors import SynthesisError
 from smcgen.ir import ProcessKind
 
-__all__ = ["SchemeName", "Status", "Scheme", "REGISTRY", "get_scheme", "scheme_names"]
+__all__ = ["SchemeName", "Status", "Scheme", "REGISTRY", "get_scheme", "scheme_names",
+           "BASELINES", "MATRIX_BASELINES"]
 
 
 class SchemeName(str, Enum):
@@ -149,7 +150,7 @@ class Scheme:
 
 
 _SS, _TF, _TM = ProcessKind.STATE_SPACE, ProcessKind.TRANSFER_FUNCTION, ProcessKind.TRANSFER_MATRIX
-_SET = "smcgen.synthesis.settings"
+_SET = "smcgen.settings"
 _EMIT = "smcgen.codegen.emitters"
 _REF = "smcgen.synthesis.reference"
 
@@ -213,3 +214,11 @@ decentralized_smc, fopdt_smc, seom_smc, smc_nfc, sopdt_smc)
     except (ValueError, KeyError):
         raise SynthesisError(f"scheme {name} is not implemented (available: "
                              f"{', '.join(scheme_names())})") from None
+
+
+#: Baseline controllers of a SISO process (a scenario's ``compare:``), implemented in
+#: :mod:`smcgen.synthesis.baselines`; the names are here so that the model loader checks
+#: ``compare:`` lists without importing the controllers (and SciPy).
+BASELINES = ("camacho_2000", "camacho_2003", "pi_blt", "roh_oh_1999", "pidsmc")
+#: Multi-loop baselines of an n×n transfer matrix (diagonal pairing).
+MATRIX_BASELINES = ("pi_blt", "pi_sequential", "camacho_rojas_2000")

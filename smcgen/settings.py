@@ -69,7 +69,7 @@ _nonneg = {"type": "number", "minimum": 0}
 _numexpr = {"type": ["number", "string"]}
 _numpair = {"type": "array", "items": _num, "minItems": 2, "maxItems": 2}
 _stable = {"type": "number", "exclusiveMaximum": 0}
-_NAME = r"^[A-Za-z][A-Za-z0-9_]*$"
+_NAME = r"^[A-Za-z][A-Za-z0-9_]*\Z"     # model/schema.py NAME: the whole text
 
 
 def _obj(props: dict, required: tuple = ()) -> dict:

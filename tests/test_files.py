@@ -1,4 +1,4 @@
-"""Files smcgen writes outside the C build (smcgen.sim.files, docs/files.md): atomic
+"""Files smcgen writes outside the C build (smcgen.files, docs/files.md): atomic
 replacement that never follows a link, whole reports or none, literal user text in
 plots, safe bounded file names, and Ctrl-C."""
 from __future__ import annotations
@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 from conftest import MODELS
 
-import smcgen.sim.files as files
+import smcgen.files as files
 from smcgen.cli import main
+from smcgen.files import Staged, atomic_write_text, safe_filename, unique_filenames
 from smcgen.model import load_model
 from smcgen.sim import report
 from smcgen.sim.closed_loop import SimResult
-from smcgen.sim.files import Staged, atomic_write_text, safe_filename, unique_filenames
 from smcgen.sim.metrics import metrics
 from smcgen.sim.report import write_report
 

@@ -14,7 +14,7 @@ import sympy as sp
 from smcgen.errors import SynthesisError
 from smcgen.ir import ExprFunction, ProcessKind, RK4Function
 from smcgen.schemes import REGISTRY, SchemeName, Status, get_scheme
-from smcgen.synthesis.settings import (
+from smcgen.settings import (
     AdaptiveSettings,
     DecentralizedSettings,
     LinearSettings,
@@ -166,7 +166,7 @@ def test_an_unknown_hand_off_function_is_a_codegen_error():
 
 
 @pytest.mark.parametrize("name", ["smcgen.schemes", "smcgen.codegen.ctext",
-                                  "smcgen.synthesis.settings"])
+                                  "smcgen.settings"])
 def test_doctests(name):
     result = doctest.testmod(importlib.import_module(name),
                              optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)

@@ -237,7 +237,7 @@ def plot_fit(res: Identified, path=None, time_unit: str = "time unit") -> bytes:
     written there atomically (a link at ``path`` is replaced, not followed)."""
     from matplotlib.figure import Figure
 
-    from smcgen.sim.files import atomic_write_bytes, figure_png, literal
+    from smcgen.files import atomic_write_bytes, figure_png, literal
     fig = Figure(figsize=(7, 4))
     ax = fig.subplots()
     ax.plot(res.t, res.y, ".", markersize=2, label="step response (per unit of input step)")

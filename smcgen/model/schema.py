@@ -17,6 +17,8 @@ import jsonschema
 
 from smcgen.errors import ModelError
 from smcgen.model.yamlsafe import Document, format_path
+from smcgen.schemes import REGISTRY
+from smcgen.settings import merge_settings
 
 __all__ = ["MODEL_SCHEMA", "SCHEMES", "CONTROLLER", "validate_structure",
            "validate_scenario_controllers", "number_problem"]
@@ -40,10 +42,6 @@ _nonneg = {"type": "number", "minimum": 0}
 _numexpr = {"type": ["number", "string"]}
 _expr = {"type": ["number", "string"]}
 _pair = {"type": "array", "items": _numexpr, "minItems": 2, "maxItems": 2}
-_numpair = {"type": "array", "items": _num, "minItems": 2, "maxItems": 2}
-#: A pole or zero placed by the user: in the open left half-plane (a stable observer,
-#: a minimum-phase auxiliary output).
-_stable = {"type": "number", "exclusiveMaximum": 0}
 
 
 def _map(values: dict, min_props: int = 0) -> dict:
@@ -66,59 +64,10 @@ _rational = _obj({"num": {"type": "array", "items": _numexpr, "minItems": 1},
                   "theta": _numexpr}, ("num", "den"))
 TRANSFER_FUNCTION = {"type": "object", "oneOf": [_fopdt, _sopdt, _sopdt_zero, _rational]}
 
-_sliding = {"type": "object", "additionalProperties": False, "maxProperties": 1,
-            "minProperties": 1,
-            "properties": {
-                "c": {"type": "array", "items": _num, "minItems": 1},
-                "Q": {"type": "array", "minItems": 2, "maxItems": 2,
-                      "items": {"type": "array", "items": _num, "minItems": 2, "maxItems": 2}}}}
-_bounds = {"oneOf": [{"const": "auto"},
-                     _obj({"f_max": {"oneOf": [_nonneg, {"const": "auto"}]},
-                           "b_min": {"oneOf": [_num, {"const": "auto"}]}})]}
-_predictor = {"oneOf": [{"type": "null"}, _obj({"delay": _nonneg})]}
-_observer = {"oneOf": [{"type": "null"}, _obj({
-    "measured": {"type": "string", "pattern": NAME},
-    "poles": {"type": "array", "items": _stable, "minItems": 1},
-    "switching_gain": _pos, "boundary_layer": _pos,
-    "initial": _map(_numexpr)}, ("poles", "switching_gain", "boundary_layer"))]}
-_gain = _obj({"k0": _nonneg, "gamma": _pos, "k_max": _pos})
-_seom = _obj({"zeros": {"oneOf": [{"const": "auto"},
-                                   {"type": "array", "items": _stable, "minItems": 1}]},
-              "shift": {"type": "array", "items": _nonneg, "minItems": 1},
-              # bounded so that the ε-redesign ends: each sample solves a polynomial
-              "lambda_s": _nonneg, "samples": {"type": "integer", "minimum": 1,
-                                               "maximum": 100_000},
-              "max_iterations": {"type": "integer", "minimum": 1, "maximum": 1000}})
-_nfc = _obj({"terms": {"type": "integer", "minimum": 2, "maximum": 15}, "alpha": _numpair,
-             "K3": _num, "eta": _nonneg, "momentum": _nonneg, "psi": _pos, "width": _pos,
-             "mode": {"enum": ["blend", "nfc_only", "smc_only"]}})
-_estimator = _obj({"q": {"type": "integer", "minimum": 1, "maximum": 20},
-                   "hidden": {"type": "integer", "minimum": 1, "maximum": 100},
-                   "eta": _nonneg, "momentum": _nonneg, "init": _nonneg,
-                   "seed": {"type": "integer", "minimum": 0}})
-_delta = {"oneOf": [_nonneg, {"type": "array", "items": _nonneg, "minItems": 1}]}
-
 _COMMON = {"scheme": {"type": "string"}, "sample_time": _pos}
-#: Settings each scheme uses (model-format.md §3); anything else is an error.
-SCHEMES: dict[str, dict] = {
-    "sopdt_smc": {"sliding": _sliding, "alpha": _nonneg, "beta": _pos, "delta": _delta,
-                  "predictor": _predictor},
-    "fopdt_smc": {"sliding": _sliding, "alpha": _nonneg, "beta": _pos, "delta": _delta,
-                  "predictor": _predictor},
-    "decentralized_smc": {"sliding": _sliding, "alpha": _nonneg, "beta": _pos,
-                          "delta": _delta, "w_max": _nonneg, "predictor": _predictor,
-                          "pairing": {"oneOf": [{"const": "auto"},
-                                                {"type": "array",
-                                                 "items": {"type": "integer", "minimum": 1}}]},
-                          "decoupler": {"enum": ["inverted", "forward", "none"]}},
-    "adaptive_smc": {"sliding": _sliding, "beta": _pos, "gain": _gain, "bounds": _bounds,
-                     "predictor": _predictor, "observer": _observer},
-    "seom_smc": {"sliding": _sliding, "beta": _pos, "gain": _gain, "bounds": _bounds,
-                 "predictor": _predictor, "observer": _observer, "seom": _seom},
-    "smc_nfc": {"sliding": _sliding, "gamma": _nonneg, "bounds": _bounds,
-                "predictor": _predictor, "observer": _observer, "nfc": _nfc,
-                "estimator": _estimator},
-}
+#: Settings each scheme uses (model-format.md §3); anything else is an error. Each
+#: scheme's part is its settings dataclass's schema (smcgen.settings), from the registry.
+SCHEMES: dict[str, dict] = {s.value: REGISTRY[s].settings_schema() for s in REGISTRY}
 CONTROLLER = {
     "type": "object", "required": ["scheme"],
     "properties": {"scheme": {"enum": sorted(SCHEMES)}},
@@ -430,7 +379,6 @@ def validate_scenario_controllers(doc: Document) -> None:
     ...     print(e)
     m.yaml:3:38: scenarios.s.controller.beta: must be > 0, found -1
     """
-    from smcgen.synthesis.settings import merge_settings
     validator = jsonschema.Draft202012Validator(CONTROLLER)
     base = doc.data.get("controller")
     candidates = []

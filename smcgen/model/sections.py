@@ -14,7 +14,7 @@ from smcgen.errors import ModelError
 from smcgen.ir import TFForm, TransferFunction, freeze
 from smcgen.model.expr import ExprError, parse_expr
 from smcgen.model.yamlsafe import Document, format_path
-from smcgen.schemes import get_scheme, scheme_names
+from smcgen.schemes import BASELINES, MATRIX_BASELINES, get_scheme, scheme_names
 from smcgen.symbolic import to_float
 
 __all__ = ["Context", "parse_transfer_function", "transfer_function_from_spec",
@@ -300,7 +300,6 @@ def _check_process_kind(ctx: Context, data: dict, name: str, sc: dict, params: d
 
 def _check_compare(ctx: Context, data: dict, name: str, sc: dict, params: dict) -> None:
     """Baselines a scenario compares against: known names that this process can run."""
-    from smcgen.synthesis.baselines.names import BASELINES, MATRIX_BASELINES
     matrix = "transfer_matrix" in data
     names = MATRIX_BASELINES if matrix else BASELINES
     for i, b in enumerate(sc.get("compare") or []):

@@ -1,7 +1,7 @@
 """Monte-Carlo report: summary JSON and Markdown, every sample as CSV, one figure (PNG).
 
 In: a :class:`~smcgen.montecarlo.MonteCarloResult`. Out: files in the report folder,
-rendered in memory and written together at the end (:class:`~smcgen.sim.files.Staged`),
+rendered in memory and written together at the end (:class:`~smcgen.files.Staged`),
 so a failure or an interrupted run leaves the old report (or none), never half of one.
 
 The figure has three panels for people: the output envelope (5-95 % and min-max of all
@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from smcgen.sim.files import Staged, figure_png, literal
+from smcgen.files import Staged, figure_png, literal
 
 __all__ = ["write_montecarlo_report", "montecarlo_markdown", "percent"]
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from smcgen.sim.files import figure_png, literal
+from smcgen.files import figure_png, literal
 
 __all__ = ["scenario_png"]
 

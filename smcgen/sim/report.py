@@ -5,7 +5,7 @@ Out: files in the report folder (``metrics.json`` in the model-format §8 shape,
 ``metrics.md``, ``fig<N>.png`` with every scenario of a thesis figure in the same
 axes, ``<scenario>.png`` for a scenario without a figure), and the JSON object itself.
 Everything is rendered in memory and the files are written together at the end
-(:class:`~smcgen.sim.files.Staged`), so a failure leaves the previous report or none.
+(:class:`~smcgen.files.Staged`), so a failure leaves the previous report or none.
 """
 from __future__ import annotations
 
@@ -14,8 +14,8 @@ import re
 import textwrap
 from pathlib import Path
 
+from smcgen.files import Staged, unique_filenames
 from smcgen.schemes import Status
-from smcgen.sim.files import Staged, unique_filenames
 from smcgen.sim.plots import scenario_png
 
 __all__ = ["report_json", "metrics_markdown", "figure_files", "write_report", "METRIC_KEYS"]
@@ -71,7 +71,7 @@ def metrics_markdown(title: str, results: dict, scenarios) -> str:
 def figure_files(results: dict, scenarios) -> dict:
     """``{file name: [scenario, ...]}``: one PNG per thesis figure (its scenarios share
     the axes), one per scenario without a figure; names safe and bounded
-    (:func:`~smcgen.sim.files.unique_filenames`)."""
+    (:func:`~smcgen.files.unique_filenames`)."""
     groups: dict = {}
     for name in results:
         fig = scenarios[name].get("figure")

@@ -32,6 +32,7 @@ from smcgen.analysis.bounds import f_max as compute_f_max
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw, ExprFunction, RK4Function, StateField, freeze
 from smcgen.schemes import SchemeName, get_scheme
+from smcgen.settings import AdaptiveSettings, merge_settings
 from smcgen.synthesis.guards import (
     K_MIN,
     check_buffer,
@@ -39,7 +40,6 @@ from smcgen.synthesis.guards import (
     default_k_max,
     measurement_window,
 )
-from smcgen.synthesis.settings import AdaptiveSettings, merge_settings
 
 __all__ = ["synthesize_adaptive", "sliding_coefficients", "A_GUARD_FRACTION",
            "predictor_observer", "resolve_settings", "E"]

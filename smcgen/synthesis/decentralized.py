@@ -22,8 +22,8 @@ from scipy.linalg import expm
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw, StateField, freeze
 from smcgen.schemes import SchemeName, get_scheme
+from smcgen.settings import DecentralizedSettings, merge_settings
 from smcgen.synthesis.guards import check_buffer, output_window
-from smcgen.synthesis.settings import DecentralizedSettings, merge_settings
 
 __all__ = ["synthesize_decentralized"]
 

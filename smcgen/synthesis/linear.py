@@ -28,8 +28,8 @@ from scipy.linalg import expm
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw, ProcessKind, StateField, freeze
 from smcgen.schemes import SchemeName, get_scheme
+from smcgen.settings import LinearSettings, merge_settings
 from smcgen.synthesis.guards import check_buffer, output_window
-from smcgen.synthesis.settings import LinearSettings, merge_settings
 
 __all__ = ["synthesize_linear", "design_parameters"]
 

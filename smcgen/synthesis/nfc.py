@@ -40,13 +40,13 @@ import sympy as sp
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw, ExprFunction, StateField, freeze
 from smcgen.schemes import SchemeName
+from smcgen.settings import NfcSettings
 from smcgen.synthesis.adaptive import (
     A_GUARD_FRACTION,
     predictor_observer,
     resolve_settings,
     sliding_coefficients,
 )
-from smcgen.synthesis.settings import NfcSettings
 
 __all__ = ["synthesize_nfc", "table_5_1_weights", "MODES"]
 

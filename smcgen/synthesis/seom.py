@@ -28,9 +28,9 @@ from smcgen.analysis.seom import DEFAULT_LAMBDA_S
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw
 from smcgen.schemes import SchemeName
+from smcgen.settings import SeomSettings
 from smcgen.symbolic import Undecidable, vanishes
 from smcgen.synthesis.adaptive import E, assemble, resolve_settings, sliding_coefficients
-from smcgen.synthesis.settings import SeomSettings
 
 __all__ = ["synthesize_seom"]
 

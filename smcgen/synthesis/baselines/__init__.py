@@ -12,8 +12,8 @@ transfer matrices, ``pi_sequential`` (PI with the settings of the model's ``base
 from __future__ import annotations
 
 from smcgen.errors import SynthesisError
+from smcgen.schemes import BASELINES, MATRIX_BASELINES
 from smcgen.synthesis.baselines.camacho import CamachoSMC, two_point_fopdt
-from smcgen.synthesis.baselines.names import BASELINES, MATRIX_BASELINES
 from smcgen.synthesis.baselines.pi import PIController, blt_tuning
 from smcgen.synthesis.baselines.roh_oh import RohOhSMC
 
