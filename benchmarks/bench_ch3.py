@@ -26,10 +26,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from smcgen.pipeline import compile_runner, load_model, run_scenario, synthesize  # noqa: E402
+from smcgen.pipeline import load_model, synthesize  # noqa: E402
+from smcgen.runtime.reference import ReferenceController  # noqa: E402
+from smcgen.scenario import compile_runner, run_scenario  # noqa: E402
+from smcgen.scenario.plant import plant_for_scenario, plant_model, scenario_parameters  # noqa: E402
 from smcgen.sim.closed_loop import run_closed_loop  # noqa: E402
-from smcgen.synthesis.plant import plant_for_scenario, plant_model, scenario_parameters  # noqa: E402
-from smcgen.synthesis.reference import ReferenceController  # noqa: E402
 
 MODEL = ROOT / "models" / "ch3_cstr.yaml"
 HERE = Path(__file__).resolve().parent
@@ -92,7 +93,7 @@ def main() -> None:
         t_ref = median_time(lambda: [ref.step(y) for _ in range(n_ref)]) / n_ref
         # the reference integrates the delayed model (3.20b) as printed; the C reads it from
         # the x* history (decision 21): time that integration to show both comparisons
-        from smcgen.synthesis.reference import rk4
+        from smcgen.synthesis.integrate import rk4
         xt0 = list(ref.xt)
         t_xt = median_time(lambda: [rk4(ref._rhs, xt0, 0.1, ref._h, ref._steps)
                                     for _ in range(n_ref)]) / n_ref

@@ -23,12 +23,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from smcgen.montecarlo import MonteCarloSpec, run_montecarlo  # noqa: E402
 from smcgen.pipeline import compile, load_model, synthesize  # noqa: E402
-from smcgen.scenarios import fastest_rate  # noqa: E402
+from smcgen.runtime.reference import make_reference  # noqa: E402
+from smcgen.scenario.montecarlo import MonteCarloSpec, run_montecarlo  # noqa: E402
+from smcgen.scenario.plant import plant_for_scenario  # noqa: E402
+from smcgen.scenario.run import fastest_rate  # noqa: E402
 from smcgen.sim.closed_loop import run_closed_loop  # noqa: E402
-from smcgen.synthesis.plant import plant_for_scenario  # noqa: E402
-from smcgen.synthesis.reference import make_reference  # noqa: E402
 
 
 def median_time(fn, reps=5):

@@ -39,8 +39,9 @@ _LAZY = {
     "ProcessModel": "smcgen.ir", "Analysis": "smcgen.ir", "ProcessKind": "smcgen.ir",
     "ControllerLaw": "smcgen.ir",
     "CompiledController": "smcgen.runtime.loader", "StaleLibraryError": "smcgen.runtime.loader",
-    "simulate": "smcgen.sim", "SimResult": "smcgen.sim",
-    "run_montecarlo": "smcgen.montecarlo", "MonteCarloSpec": "smcgen.montecarlo",
+    "SimResult": "smcgen.sim",
+    "simulate": "smcgen.scenario", "run_montecarlo": "smcgen.scenario",
+    "MonteCarloSpec": "smcgen.scenario",
 }
 
 __all__ = ["__version__", "SmcgenError", "ModelError", "AnalysisError", "SynthesisError",

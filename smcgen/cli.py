@@ -135,8 +135,8 @@ def _montecarlo(args) -> int:
 
     from tqdm import tqdm
 
-    from smcgen.montecarlo import MonteCarloSpec, run_montecarlo
     from smcgen.pipeline import load_model
+    from smcgen.scenario import MonteCarloSpec, run_montecarlo
     from smcgen.sim.mc_report import percent, write_montecarlo_report
     model = load_model(args.model)
     if not model.scenarios:
@@ -296,7 +296,8 @@ def _compile(args) -> int:
 def _simulate(args) -> int:
     from pathlib import Path
 
-    from smcgen.pipeline import load_model, simulate
+    from smcgen.pipeline import load_model
+    from smcgen.scenario import simulate
     from smcgen.sim.report import METRIC_KEYS, write_report
     model = load_model(args.model)
     if not model.scenarios:

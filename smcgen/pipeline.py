@@ -15,10 +15,8 @@ from pathlib import Path
 from smcgen.errors import AnalysisError, CodegenError, SynthesisError
 from smcgen.version import __version__
 
-# Scenario runs live in smcgen.scenarios; re-exported here (lazily, see __getattr__).
-_FROM_SCENARIOS = ("compile_runner", "controller_dir", "run_scenario", "simulate")
 __all__ = ["load_model", "analyze", "synthesize", "generate", "compile", "model_hash",
-           "model_hash_of_file", "model_name", "regenerate", *_FROM_SCENARIOS]
+           "model_hash_of_file", "model_name", "regenerate"]
 
 _VERSIONS = {"casadi": "3.8.2", "sympy": "1.14.0"}   # pinned in pyproject.toml
 
@@ -179,10 +177,3 @@ def model_name(path: Path) -> str | None:
         return None
     return None
 
-
-# The scenario runs are re-exported lazily, so that either module can be imported first.
-def __getattr__(name):
-    if name in _FROM_SCENARIOS:
-        from smcgen import scenarios
-        return getattr(scenarios, name)
-    raise AttributeError(f"module 'smcgen.pipeline' has no attribute {name!r}")

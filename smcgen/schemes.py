@@ -152,7 +152,7 @@ class Scheme:
 _SS, _TF, _TM = ProcessKind.STATE_SPACE, ProcessKind.TRANSFER_FUNCTION, ProcessKind.TRANSFER_MATRIX
 _SET = "smcgen.settings"
 _EMIT = "smcgen.codegen.emitters"
-_REF = "smcgen.synthesis.reference"
+_REF = "smcgen.runtime.reference"
 
 #: Every implemented scheme, in the order of the thesis' chapters 3, 4, 2, 5.
 REGISTRY: dict[SchemeName, Scheme] = {s.name: s for s in (
@@ -182,7 +182,7 @@ REGISTRY: dict[SchemeName, Scheme] = {s.name: s for s in (
     Scheme(SchemeName.NFC, "SMC blended with a neural fuzzy controller",
            "ch. 5, eqs. (5.17)-(5.50)", frozenset({_SS}), False, False,
            f"{_SET}:NfcSettings", "smcgen.synthesis.nfc:synthesize_nfc",
-           f"{_EMIT}:emit_nfc", "nfc_smc.c.tmpl", "smcgen.synthesis.nfc_reference:NfcReference"),
+           f"{_EMIT}:emit_nfc", "nfc_smc.c.tmpl", "smcgen.runtime.nfc_reference:NfcReference"),
 )}
 
 

@@ -16,7 +16,8 @@ from conftest import MODELS, ROOT
 
 from smcgen.codegen.cstrings import comment, identifier, string_literal
 from smcgen.errors import CodegenError
-from smcgen.pipeline import compile, load_model, run_scenario
+from smcgen.pipeline import compile, load_model
+from smcgen.scenario import run_scenario
 
 CC = shutil.which("cc") or shutil.which("gcc")
 GENERATED = sorted(p.name for p in (ROOT / "generated").iterdir() if p.is_dir())

@@ -11,10 +11,11 @@ import pytest
 from conftest import MODELS
 from scipy.integrate import solve_ivp
 
-from smcgen.pipeline import load_model, run_scenario
+from smcgen.pipeline import load_model
+from smcgen.scenario import run_scenario
+from smcgen.scenario.plant import plant_for_scenario
 from smcgen.sim.closed_loop import run_closed_loop
 from smcgen.sim.metrics import settled_within
-from smcgen.synthesis.plant import plant_for_scenario
 
 SETTLE = ["nominal", "disturbances", "disturbances_x0b", "params_plus25_held",
           "params_minus25_held", "delay_minus10", "delay_plus10"]

@@ -12,12 +12,13 @@ from conftest import MODELS, analysis_of
 
 from smcgen.analysis.linear import jacobian_at, vector_at
 from smcgen.analysis.seom import redesign_epsilon
-from smcgen.pipeline import generate, load_model, run_scenario, synthesize
+from smcgen.pipeline import generate, load_model, synthesize
 from smcgen.runtime import build, load
+from smcgen.runtime.reference import ReferenceController
+from smcgen.scenario import run_scenario
+from smcgen.scenario.plant import plant_for_scenario
 from smcgen.sim.closed_loop import run_closed_loop
 from smcgen.sim.metrics import settled_within
-from smcgen.synthesis.plant import plant_for_scenario
-from smcgen.synthesis.reference import ReferenceController
 
 NAME = "ch4_vdv_nonisothermal"
 

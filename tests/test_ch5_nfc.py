@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 from conftest import MODELS
 
-from smcgen.pipeline import generate, load_model, run_scenario, synthesize
+from smcgen.pipeline import generate, load_model, synthesize
 from smcgen.runtime import build, load
+from smcgen.runtime.reference import STATUS_BAD_MEASUREMENT, make_reference
+from smcgen.scenario import run_scenario
 from smcgen.synthesis.nfc import table_5_1_weights
-from smcgen.synthesis.reference import STATUS_BAD_MEASUREMENT, make_reference
 
 DA1, DA2, DA3, X2D = 3.0, 0.5, 1.0, 0.8796
 
@@ -242,9 +243,9 @@ def test_measurement_offset_and_noise(runs):
 def test_learning_is_negligible_with_the_thesis_settings(law, ch5):
     """SPEC Conventions: with the thesis's settings ∂δ/∂u* stays tiny (the MNN output
     shape collapses) and the NFC runs on its Table 5.1 rule base."""
-    from smcgen.scenarios import fastest_rate
+    from smcgen.scenario.plant import plant_for_scenario
+    from smcgen.scenario.run import fastest_rate
     from smcgen.sim.closed_loop import run_closed_loop
-    from smcgen.synthesis.plant import plant_for_scenario
     ref = make_reference(law)
     plant = plant_for_scenario(ch5, ch5.scenarios["nominal"], list(law.measured))
     sens = []
@@ -367,7 +368,7 @@ def test_predictor_with_nfc_equals_reference(tmp_path):
 
 def test_division_guard_when_a_vanishes(built, law):
     """a = 2 Da3 (x2 + x2d) vanishes at x2 = −x2d: the step flags it and stays bounded."""
-    from smcgen.synthesis.reference import STATUS_A_GUARD
+    from smcgen.runtime.reference import STATUS_A_GUARD
     c, ref = load(built), make_reference(law)
     for obj in (c._struct.xo, ref.xo):
         obj[0], obj[1], obj[2] = 0.0, -X2D, 0.0

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 from conftest import MODELS
 
-from smcgen.pipeline import load_model, run_scenario
+from smcgen.pipeline import load_model
+from smcgen.scenario import run_scenario
 from smcgen.synthesis.baselines.camacho import two_point_fopdt
 from smcgen.synthesis.baselines.pi import blt_tuning, ultimate_gain_fopdt
 
@@ -110,7 +111,7 @@ def test_wood_berry_variation_stays_stable(wood_berry):
 def test_decentralized_compiled_equals_reference(tmp_path):
     from smcgen.pipeline import generate, synthesize
     from smcgen.runtime import build, load
-    from smcgen.synthesis.reference import make_reference
+    from smcgen.runtime.reference import make_reference
     law = synthesize(load_model(MODELS / "ex2_5_wood_berry.yaml"))
     c, ref = load(build(generate(law), tmp_path)), make_reference(law)
     c.set_setpoint([0.5, -0.2])

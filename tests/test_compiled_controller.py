@@ -16,13 +16,13 @@ from smcgen.pipeline import compile as compile_model
 from smcgen.pipeline import generate, load_model, synthesize
 from smcgen.runtime import StaleLibraryError, build, load
 from smcgen.runtime.loader import CompiledController
-from smcgen.schemes import Status
-from smcgen.synthesis.reference import (
+from smcgen.runtime.reference import (
     STATUS_A_GUARD,
     STATUS_BAD_MEASUREMENT,
     STATUS_SATURATED,
     ReferenceController,
 )
+from smcgen.schemes import Status
 
 HERE = Path(__file__).parent
 GUARD_MODEL = HERE / "models" / "guard_test.yaml"

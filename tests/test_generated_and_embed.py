@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 from conftest import MODELS, ROOT
 
-from smcgen.pipeline import load_model, regenerate, run_scenario
+from smcgen.pipeline import load_model, regenerate
+from smcgen.scenario import run_scenario
 
 
 def test_generated_folder_is_not_stale():

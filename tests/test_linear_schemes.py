@@ -9,11 +9,12 @@ import pytest
 from conftest import MODELS
 from scipy.integrate import solve_ivp
 
-from smcgen.pipeline import generate, load_model, run_scenario, synthesize
+from smcgen.pipeline import generate, load_model, synthesize
 from smcgen.runtime import build, load
+from smcgen.runtime.reference import make_reference
+from smcgen.scenario import run_scenario
+from smcgen.scenario.plant import plant_for_scenario
 from smcgen.sim.closed_loop import run_closed_loop
-from smcgen.synthesis.plant import plant_for_scenario
-from smcgen.synthesis.reference import make_reference
 
 
 def test_sliding_coefficients_and_equivalent_delay_from_the_pipeline():

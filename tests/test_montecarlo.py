@@ -17,9 +17,9 @@ from scipy import stats
 
 from smcgen.cli import main
 from smcgen.errors import ModelError
-from smcgen.montecarlo import MonteCarloSpec, run_montecarlo, wilson_interval
 from smcgen.pipeline import load_model
-from smcgen.scenarios import run_scenario
+from smcgen.scenario.montecarlo import MonteCarloSpec, run_montecarlo, wilson_interval
+from smcgen.scenario.run import run_scenario
 from smcgen.sim.mc_report import write_montecarlo_report
 
 SCHEMA = json.loads(resources.files("smcgen").joinpath("schemas/montecarlo.schema.json")

@@ -1,6 +1,6 @@
 """Code generation of the compiled scenario runner (plant + controller loop in C).
 
-In: the :class:`~smcgen.synthesis.plant.PlantModel` of a model and its
+In: the :class:`~smcgen.scenario.plant.PlantModel` of a model and its
 :class:`~smcgen.ir.ControllerLaw`. Out: ``NAME_sim.c`` and ``NAME_plant_casadi.inc``
 (CasADi: the plant right-hand side with the parameters as inputs, and the output),
 built together with ``NAME.c`` into ``libNAME_sim.so`` by the runtime. One library

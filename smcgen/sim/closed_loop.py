@@ -1,6 +1,6 @@
 """Closed-loop simulation: true plant + sampled controller, zero-order hold, input delay.
 
-In: :class:`~smcgen.synthesis.plant.PlantFunctions`, a controller object with
+In: :class:`~smcgen.scenario.plant.PlantFunctions`, a controller object with
 ``step(y) -> u`` (the compiled library or the Python reference), the sample
 time and the scenario. Out: :class:`SimResult` on the sample grid.
 

@@ -1,6 +1,6 @@
 """Monte-Carlo report: summary JSON and Markdown, every sample as CSV, one figure (PNG).
 
-In: a :class:`~smcgen.montecarlo.MonteCarloResult`. Out: files in the report folder,
+In: a :class:`~smcgen.scenario.montecarlo.MonteCarloResult`. Out: files in the report folder,
 rendered in memory and written together at the end (:class:`~smcgen.files.Staged`),
 so a failure or an interrupted run leaves the old report (or none), never half of one.
 

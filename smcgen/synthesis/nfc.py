@@ -5,7 +5,7 @@ In: an :class:`~smcgen.ir.Analysis` of a minimum-phase state-space process and t
 resolved controller settings. Out: a :class:`~smcgen.ir.ControllerLaw` whose numeric
 parts (δ, a, b, the bounds) are CasADi functions and whose networks (their sizes,
 initial parameters and learning rates) are constants for the C template
-``nfc_smc.c.tmpl`` and the Python reference :class:`~smcgen.synthesis.nfc_reference.NfcReference`.
+``nfc_smc.c.tmpl`` and the Python reference :class:`~smcgen.runtime.nfc_reference.NfcReference`.
 
 At the estimated state x̂ (observer and/or predictor as in chapter 3):
 

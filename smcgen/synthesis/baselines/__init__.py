@@ -25,13 +25,14 @@ def make_baselines(name: str, model, ts: float, limits, y_op: float, u_op: float
     """{label: fresh controller} for a ``compare:`` entry (``pidsmc`` gives one per γ)."""
     if name != "pidsmc":
         return {name: make_baseline(name, model, ts, limits, y_op, u_op)}
-    from smcgen.pipeline import analyze, synthesize
+    from smcgen.analysis import analyze_model
+    from smcgen.synthesis import synthesize
     from smcgen.synthesis.baselines.pidsmc import DEFAULTS, PidSmc
     if model.state_space is None:
         raise SynthesisError("pidsmc needs a state-space model (it compensates the "
                              "nonlinearity through the normal form)")
     cfg = dict((model.baselines or {}).get("pidsmc") or {})
-    an = analyze(model)
+    an = analyze_model(model)
     law = synthesize(an)          # the model's own controller: its observer and limits
     gammas = cfg.get("gamma", DEFAULTS["gamma"])
     gammas = [gammas] if isinstance(gammas, (int, float)) else list(gammas)
@@ -64,9 +65,9 @@ def make_baseline(name: str, model, ts: float, limits, y_op: float, u_op: float)
         return CamachoSMC(K, tau, theta, ts, limits, y_op, u_op,
                           internal_model=name == "camacho_2003")
     if name == "roh_oh_1999":
-        from smcgen.pipeline import analyze
+        from smcgen.analysis import analyze_model
         from smcgen.synthesis.linear import design_parameters
-        an = analyze(model)
+        an = analyze_model(model)
         p = design_parameters(an, "roh_oh_1999")
         if "zeta" not in p:
             raise SynthesisError("roh_oh_1999 needs a SOPDT design model")

@@ -25,7 +25,8 @@ import math
 import numpy as np
 import sympy as sp
 
-from smcgen.synthesis.reference import STATUS_SATURATED, rk4
+from smcgen.schemes import Status
+from smcgen.synthesis.integrate import rk4
 
 __all__ = ["PidSmc", "DEFAULTS"]
 
@@ -87,7 +88,7 @@ class PidSmc:
         u = (-b - fb + v) / a
         flags = 0
         if u > self.hi or u < self.lo:
-            u, flags = min(max(u, self.lo), self.hi), STATUS_SATURATED
+            u, flags = min(max(u, self.lo), self.hi), Status.SATURATED
         else:
             self.si += self.ts * s                     # anti-windup: frozen when saturated
         self.kp += self.g1 * s * s                     # per sample (see module docstring)

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from smcgen.synthesis.reference import STATUS_A_GUARD, NonlinearReferenceBase, hold_and_clip
+from smcgen.runtime.reference import STATUS_A_GUARD, NonlinearReferenceBase, hold_and_clip
 
 __all__ = ["NfcReference"]
 

@@ -2,8 +2,9 @@
 
 In: a :class:`~smcgen.ir.ProcessModel` and a scenario name. Out: ``(SimResult, metrics,
 settings)``. This module strings the stages together for one scenario — the compiled
-controller or the Python reference (pipeline), the true plant (synthesis.plant), the
-simulation engine (sim) and the baselines (synthesis.baselines) — and adds the
+controller or the Python reference (pipeline, runtime.reference), the true plant
+(scenario.plant), the simulation engine (sim) and the baselines (synthesis.baselines) —
+and adds the
 horizon warnings of the SEOM.
 """
 from __future__ import annotations
@@ -101,7 +102,7 @@ def compile_runner(model, out_dir, overrides=None):
     if not (lib.is_file() and stamp.is_file() and stamp.read_text().strip() == mh):
         from smcgen.codegen.plant import generate_matrix_runner, generate_runner
         from smcgen.runtime.build import cached_build
-        from smcgen.synthesis.plant import plant_model
+        from smcgen.scenario.plant import plant_model
         law = synthesize(model, overrides)
         files = (generate_matrix_runner(law) if matrix
                  else generate_runner(law, plant_model(model)))
@@ -121,7 +122,7 @@ def runner_covers(model, sc) -> bool:
         return False
     if len(model.transfer) > 1:
         return True                    # the matrix runner takes the elements as arguments
-    from smcgen.synthesis.plant import scenario_transfer_function
+    from smcgen.scenario.plant import scenario_transfer_function
     tf = scenario_transfer_function(model, sc)
     return len(tf.den) == len(model.transfer[0][0].den) and len(tf.num) < len(tf.den)
 
@@ -136,9 +137,9 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
     import numpy as np
 
     from smcgen.errors import ModelError
+    from smcgen.scenario.plant import plant_for_scenario
     from smcgen.sim.closed_loop import run_closed_loop
     from smcgen.sim.metrics import metrics
-    from smcgen.synthesis.plant import plant_for_scenario
     if name not in model.scenarios:
         raise ModelError(f"no scenario '{name}'; the model has: "
                          f"{', '.join(model.scenarios) or 'none'}", None, model.source)
@@ -155,7 +156,7 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
     if controller == "runner" and not runner_covers(model, sc):
         controller = "compiled"
     if controller == "reference":
-        from smcgen.synthesis.reference import make_reference
+        from smcgen.runtime.reference import make_reference
         law = synthesize(model, overrides)
         ctrl = make_reference(law)
         settings = dict(law.settings)
@@ -178,7 +179,7 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
     ts, horizon = float(settings["sample_time"]), float(sc["horizon"])
     observed = settings.get("observer") is not None
     if runner is not None:
-        from smcgen.synthesis.plant import plant_model, scenario_parameters
+        from smcgen.scenario.plant import plant_model, scenario_parameters
         p, shift = scenario_parameters(model, plant_model(model), sc)
         res = runner.run(x0=plant.x0, p=p, shift=shift, ts=ts, horizon=horizon,
                          delay=plant.delay, disturbances=plant.disturbances,
@@ -221,7 +222,7 @@ def _matrix_scenario(model, name, sc, out_dir, controller):
     overrides = sc.get("controller") or None
     runner = None
     if controller == "reference":
-        from smcgen.synthesis.reference import make_reference
+        from smcgen.runtime.reference import make_reference
         law = synthesize(model, overrides)
         ctrl, settings = make_reference(law), dict(law.settings)
     elif controller == "runner":
@@ -314,9 +315,9 @@ def _open_loop(model, name: str, sc):
     import numpy as np
     import sympy as sp
 
+    from smcgen.scenario.plant import plant_for_scenario
     from smcgen.sim.closed_loop import run_closed_loop
     from smcgen.sim.metrics import metrics
-    from smcgen.synthesis.plant import plant_for_scenario
     ss = model.state_space
     an = analyze(model)
     ctrl = model.controller or {}

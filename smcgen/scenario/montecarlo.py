@@ -136,7 +136,7 @@ class _Plan:
     """How one sample is turned into a plant and simulated (built once per run)."""
 
     def __init__(self, model, name, spec, out_dir):
-        from smcgen.scenarios import fastest_rate
+        from smcgen.scenario.run import fastest_rate
         self.model, self.name = model, name
         sc = dict(model.scenarios[name])
         hold = spec.hold_operating_point
@@ -166,7 +166,7 @@ class _Plan:
         getattr(self, f"_setup_{self.kind}")()     # errors here come before any build
         ts = (overrides or {}).get("sample_time", model.controller.get("sample_time"))
         if self.kind != "matrix" and ts is not None:
-            from smcgen.scenarios import check_plant_steps
+            from smcgen.scenario.run import check_plant_steps
             check_plant_steps(model, name, float(ts), self.horizon, self.rate)
         if spec.compare and not sc.get("compare"):
             self._setup_baselines(None)               # the error, before any build
@@ -178,10 +178,10 @@ class _Plan:
     # -- controller -------------------------------------------------------------------
     def _compile(self, overrides, out_dir):
         from smcgen.pipeline import compile
-        from smcgen.scenarios import compile_runner, controller_dir
+        from smcgen.scenario.run import compile_runner, controller_dir
         folder = controller_dir(out_dir, self.model.name, overrides)
         self.runner = None
-        from smcgen.scenarios import runner_covers
+        from smcgen.scenario.run import runner_covers
         if runner_covers(self.model, self.sc):
             self.ctrl, self.runner = compile_runner(self.model, folder, overrides)
             self.engine = "compiled runner"
@@ -197,7 +197,7 @@ class _Plan:
     def _setup_state(self):
         import sympy as sp
 
-        from smcgen.synthesis.plant import plant_for_scenario, plant_model, scenario_parameters
+        from smcgen.scenario.plant import plant_for_scenario, plant_model, scenario_parameters
         m = self.model
         self.plant = plant_for_scenario(m, self.sc)    # x0, delay, disturbances
         pm = plant_model(m)
@@ -268,7 +268,7 @@ class _Plan:
 
     def _plant_state(self, draw):
         """The drawn plant as numeric functions, for the Python loop."""
-        from smcgen.synthesis.plant import plant_for_scenario
+        from smcgen.scenario.plant import plant_for_scenario
         p, delay = self._state_draw(draw)
         values = dict(zip(self.param_names, (float(v) for v in p)))
         sc = {**self.sc, "plant": {**values, "delay": delay}}
@@ -278,7 +278,7 @@ class _Plan:
         """The Python closed loop of ``controller`` (reset first) on a drawn plant."""
         controller.reset()
         if self.kind == "matrix":
-            from smcgen.scenarios import matrix_setpoint
+            from smcgen.scenario.run import matrix_setpoint
             from smcgen.sim.tf_matrix import run_matrix_loop
             spv, at = matrix_setpoint(self.sc, len(plant.elements))
             return run_matrix_loop(plant, controller, self.ts, self.horizon, setpoint=spv,
@@ -290,12 +290,12 @@ class _Plan:
                                setpoint=value, setpoint_at=at)
 
     def _setpoint(self):
-        from smcgen.scenarios import scenario_setpoint
+        from smcgen.scenario.run import scenario_setpoint
         return scenario_setpoint(self.sc)
 
     # -- SISO transfer function -------------------------------------------------------
     def _setup_tf(self):
-        from smcgen.synthesis.plant import scenario_transfer_function
+        from smcgen.scenario.plant import scenario_transfer_function
         plant = self.sc.get("plant") or {}
         self.tf = scenario_transfer_function(self.model, self.sc)
         self.theta = float(plant.get("delay", self.tf.theta))
@@ -333,14 +333,14 @@ class _Plan:
         return replace(tf, num=num, den=den, theta=theta)
 
     def _plant_tf(self, draw):
-        from smcgen.synthesis.plant import transfer_function_plant
+        from smcgen.scenario.plant import transfer_function_plant
         tf = self._tf_draw(draw)
         return transfer_function_plant(tf, tf.theta, self.model.source)
 
     def _run_tf(self, draw, meas):
         if self.runner is None:
             return self._loop(self._plant_tf(draw), self.ctrl, meas)
-        from smcgen.synthesis.plant import transfer_function_parameters
+        from smcgen.scenario.plant import transfer_function_parameters
         tf = self._tf_draw(draw)
         n = len(tf.den) - 1
         value, at = self._setpoint()
@@ -352,7 +352,7 @@ class _Plan:
 
     # -- transfer matrix --------------------------------------------------------------
     def _setup_matrix(self):
-        from smcgen.scenarios import matrix_plant
+        from smcgen.scenario.run import matrix_plant
         base = matrix_plant(self.model, self.sc)
         self.base = base
         names, lows, highs, kinds, centre = [], [], [], [], []
@@ -371,7 +371,7 @@ class _Plan:
         self.nominal_draw = np.array(centre, float)
 
     def _plant_matrix(self, draw):
-        from smcgen.scenarios import matrix_plant
+        from smcgen.scenario.run import matrix_plant
         el = [[list(e) for e in row] for row in self.base.elements]
         for (i, j, k), v in zip(self.kinds, draw):
             el[i][j][k] = float(v)
@@ -382,7 +382,7 @@ class _Plan:
         plant = self._plant_matrix(draw)
         if self.runner is None:
             return self._loop(plant, self.ctrl, meas)
-        from smcgen.scenarios import matrix_setpoint
+        from smcgen.scenario.run import matrix_setpoint
         spv, at = matrix_setpoint(self.sc, len(plant.elements))
         return self.runner.run(plant, self.ts, self.horizon, setpoint=spv, setpoint_at=at,
                                u_limits=self.limits, measurement=meas)

@@ -15,27 +15,16 @@ import sympy as sp
 
 from smcgen.ir import ControllerLaw
 from smcgen.schemes import SchemeName, Status, get_scheme
+from smcgen.synthesis.integrate import rk4
 
 __all__ = ["ReferenceController", "LinearReference", "DecentralizedReference",
-           "make_reference", "hold_and_clip", "rk4", "STATUS_BAD_MEASUREMENT", "STATUS_SATURATED",
+           "make_reference", "hold_and_clip", "STATUS_BAD_MEASUREMENT", "STATUS_SATURATED",
            "STATUS_A_GUARD"]
 
 # the status bits (defined once, smcgen.schemes.Status), under their former names
 STATUS_BAD_MEASUREMENT = Status.BAD_MEASUREMENT
 STATUS_SATURATED = Status.SATURATED
 STATUS_A_GUARD = Status.A_GUARD
-
-
-def rk4(rhs, x, u, h, steps):
-    """``steps`` classical Runge-Kutta steps of ``h`` from ``x`` under ``u`` (the C's RK4)."""
-    for _ in range(steps):
-        k1 = rhs(x, u)
-        k2 = rhs([xi + 0.5 * h * ki for xi, ki in zip(x, k1)], u)
-        k3 = rhs([xi + 0.5 * h * ki for xi, ki in zip(x, k2)], u)
-        k4 = rhs([xi + h * ki for xi, ki in zip(x, k3)], u)
-        x = [xi + h / 6.0 * (a + 2.0 * b + 2.0 * c + d)
-             for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]
-    return x
 
 
 def hold_and_clip(cmd: float, valid: bool, flags: int, u_last: float, c) -> tuple:
