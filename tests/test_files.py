@@ -237,7 +237,7 @@ def test_a_failure_midway_leaves_the_previous_report(tmp_path, monkeypatch):
 @pytest.fixture()
 def fake_simulate(monkeypatch):
     """``smcgen simulate`` of ex2_1_fopdt with synthetic runs instead of the C build."""
-    import smcgen.pipeline
+    import smcgen.scenario
 
     def simulate(model, scenario=None, out_dir="build", controller="runner"):
         names = [scenario] if scenario else list(model.scenarios)
@@ -246,7 +246,7 @@ def fake_simulate(monkeypatch):
             res = _result(k)
             out[n] = (res, metrics(res), {"scheme": "fopdt_smc"})
         return out
-    monkeypatch.setattr(smcgen.pipeline, "simulate", simulate)
+    monkeypatch.setattr(smcgen.scenario, "simulate", simulate)
     return MODELS / "ex2_1_fopdt.yaml"
 
 
