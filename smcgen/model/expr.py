@@ -269,6 +269,13 @@ class _Builder:
                     # without bound: such a power is kept to 30 digits instead
                     return sp.Pow(a, b, evaluate=False).evalf(30), value
                 return a ** b, value
+            if not _short(a) and not b.is_Integer:
+                # SymPy splits off the numeric part of the exponent and looks for exact
+                # roots of the long number by factoring it, without bound
+                raise self.fail(node, f"a number with more than {MAX_ROOT_DIGITS} digits "
+                                      "raised to a non-integer or symbolic power "
+                                      "(smcgen.budgets.MAX_ROOT_DIGITS); round it or write "
+                                      "exp(exponent*log(number))")
             return a ** b, None
         raise self.fail(node, "operator is not allowed; " + _GRAMMAR)
 
