@@ -196,9 +196,7 @@ def model_documents(draw):
                                                                         dict):
                 doc["parameters"]["n_exp"] = draw(st.sampled_from([2, 50, 101, 1e9, 10**30,
                                                                    -1e9, 0.5, 1e-320]))
-                # not in the output yet: the loader evaluates it at the operating point
-                # before any budget check (tests/corpus/fuzz_pending/, for the lead)
-                where = draw(st.sampled_from(["dynamics", "parameters"]))
+                where = draw(st.sampled_from(["dynamics", "output", "parameters"]))
                 states = list(doc.get("states") or {"x": 0}) if isinstance(
                     doc.get("states"), dict) else ["x"]
                 s = draw(st.sampled_from([str(v) for v in states]))
