@@ -396,3 +396,17 @@ def test_stiff_model_is_refused_with_the_sample_time_that_fits(tmp_path, capsys)
     rc, err = _cli(["compile", str(path), "-o", str(tmp_path / "out")], capsys)
     assert rc == 2, err
     assert "RK4 sub-steps" in err and "at most 64" in err and "sample_time <= 6.4e-06" in err
+
+
+def test_python_reference_holds_a_rejected_measurement_like_the_c(tmp_path):
+    """The Python reference of ch. 3 on a measurement outside the window: the same held
+    command and flag as the generated C (it used to raise UnboundLocalError)."""
+    from smcgen.pipeline import synthesize
+    from smcgen.runtime.reference import make_reference
+    model = load_model(MODELS / "ch3_cstr.yaml")
+    ref = make_reference(synthesize(model))
+    c = _ch3(tmp_path)
+    for y in ([0.544, 1.686], [0.544, 1e3], [0.544, float("nan")], [0.5, 1.6]):
+        u_c, u_r = c.step(y), ref.step(y)
+        assert u_r == pytest.approx(u_c, rel=1e-12, abs=1e-12)
+        assert ref.status == c.status

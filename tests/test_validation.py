@@ -190,3 +190,17 @@ def test_a_plant_leaving_the_domain_of_its_equations_runs_on_as_nan():
     ctrl = SimpleNamespace(step=lambda y: 0.0, status=0, state={})
     res = run_closed_loop(plant, ctrl, 0.1, 2.0)
     assert res.y[0] == 1.0 and np.isnan(res.y[-1])
+
+
+def test_pidsmc_on_a_non_minimum_phase_output_is_a_clear_error(tmp_path, capsys):
+    """The PIDSMC baseline needs a normal form; on ch. 4 (non-minimum phase) it is a
+    SynthesisError (exit 2) naming the baseline, not an AttributeError (exit 1)."""
+    from smcgen.cli import main
+    text = (Path(__file__).parent.parent / "models" / "ch4_vdv_nonisothermal.yaml").read_text()
+    assert "  nominal:\n" in text
+    path = tmp_path / "ch4.yaml"
+    path.write_text(text.replace("  nominal:\n", "  nominal:\n    compare: [pidsmc]\n", 1))
+    rc = main(["simulate", str(path), "--scenario", "nominal", "--out", str(tmp_path / "r")])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert "pidsmc" in err and "non-minimum phase" in err and "internal error" not in err

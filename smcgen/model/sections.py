@@ -91,6 +91,13 @@ def parse_transfer_function(ctx: Context, path, names: dict) -> TransferFunction
                                              "above denominator degree); a process is proper")
         return TransferFunction(TFForm.RATIONAL, tuple(num), tuple(den), theta,
                                 freeze({"theta": theta}))
+    for k, v in fl.items():
+        if v != 0 and not MIN_TF_MAGNITUDE <= abs(v) <= MAX_TF_MAGNITUDE:
+            raise ctx.error(path + (k,), f"{k} = {v:g} is outside the range a transfer "
+                                         f"function can be computed with ({MIN_TF_MAGNITUDE:g}"
+                                         f" to {MAX_TF_MAGNITUDE:g} in magnitude; tau**2 and "
+                                         "1/tau**2 must fit a double): use a time unit in "
+                                         "which the time constants are moderate numbers")
     for k in ("tau", "zeta", "a1"):
         if k in fl and fl[k] <= 0:
             raise ctx.error(path + (k,), f"{k} = {fl[k]:g} must be > 0 for a stable "
@@ -109,6 +116,12 @@ def parse_transfer_function(ctx: Context, path, names: dict) -> TransferFunction
     if "K" in fl and fl["K"] == 0:
         raise ctx.error(path + ("K",), "gain K = 0: the output does not depend on the input")
     return TransferFunction(form, tuple(num), tuple(den), theta, freeze(fl))
+
+
+#: Magnitudes of the FOPDT/SOPDT parameters (K, tau, zeta, theta, a1, a2, b1, b2) that the
+#: realization and the ch. 2 laws can square and invert within a double.
+MIN_TF_MAGNITUDE = 1e-100
+MAX_TF_MAGNITUDE = 1e100
 
 
 def transfer_function_from_spec(spec, source: str = "<scenario>") -> TransferFunction:

@@ -132,7 +132,7 @@ class ReferenceController(NonlinearReferenceBase):
         c, i = self.c, self.i
         flags = 0
         x, valid = self._measure(y)
-        delta = 0.0
+        delta, cmd = 0.0, self.u_last     # a rejected sample holds the last command
         if valid:
             if self._obs is not None:
                 x = list(self.xo)      # the observer's estimate replaces the measurement (4.57)

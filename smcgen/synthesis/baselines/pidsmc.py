@@ -25,6 +25,7 @@ import math
 import numpy as np
 import sympy as sp
 
+from smcgen.errors import SynthesisError
 from smcgen.schemes import Status
 from smcgen.synthesis.integrate import rk4
 
@@ -47,6 +48,12 @@ class PidSmc:
         c = [math.comb(rho - 1, i) * lam ** (rho - 1 - i) for i in range(rho)]  # c_ρ = 1
         xi = [sp.sympify(e).xreplace(nominal) for e in an.lie[:rho + 1]]
         nf = an.normal_form
+        if nf is None:
+            raise SynthesisError(
+                "the pidsmc baseline (Li, Wang & Gao 2001) cancels the output's "
+                "input-output dynamics and needs a minimum-phase output with a normal form; "
+                f"the output of {model.name} is non-minimum phase: remove pidsmc from the "
+                "scenario's compare list")
         s_expr = sp.Add(*[ci * e for ci, e in zip(c, xi[:rho])])
         fb = sp.Add(*[c[i] * xi[i + 1] for i in range(rho - 1)]) if rho > 1 else sp.S.Zero
         self._f = sp.lambdify([x], [s_expr, fb, sp.sympify(nf.a).xreplace(nominal),
