@@ -1,11 +1,17 @@
 # Convenience targets; each runs commands of the README.
-.PHONY: install test test-all reproduce regenerate bench
+.PHONY: install test test-all lint reproduce regenerate bench
 
 install:
 	python3 -m venv .venv && .venv/bin/pip install -q -e ".[test]"
 
 test: install
 	.venv/bin/python -m pytest
+
+# ruff and mypy, as .ci/run runs them (config in pyproject.toml; .pre-commit-config.yaml too)
+lint: install
+	.venv/bin/ruff check smcgen tests benchmarks
+	.venv/bin/mypy
+	.venv/bin/smcgen regenerate --check
 
 # also the tests marked `slow`
 test-all: install

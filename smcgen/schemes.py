@@ -71,8 +71,8 @@ class Status(IntFlag):
         """The header comment lines documenting each bit."""
         lines = []
         for m in cls:
-            first, *rest = _STATUS_DOC[m.name]
-            lines.append(f" *   {name}_{'STATUS_' + m.name:<22}  {first}")
+            first, *rest = _STATUS_DOC[str(m.name)]
+            lines.append(f" *   {name}_{'STATUS_' + str(m.name):<22}  {first}")
             lines += [f" *{' ' * 35}{text}" for text in rest]
         return "\n".join(lines)
 
@@ -85,7 +85,7 @@ class Status(IntFlag):
         >>> Status.describe()
         '1 bad measurement held, 2 saturated, 4 division guard'
         """
-        return ", ".join(f"{int(m)} {_STATUS_SHORT[m.name]}" for m in cls)
+        return ", ".join(f"{int(m)} {_STATUS_SHORT[str(m.name)]}" for m in cls)
 
 
 #: Header documentation of each bit (the first line follows the define's name).

@@ -13,6 +13,7 @@ import copy
 import math
 from collections.abc import Mapping
 from dataclasses import MISSING, dataclass, field, fields
+from typing import Any, cast
 
 from smcgen.errors import SynthesisError
 from smcgen.ir import freeze, thaw
@@ -25,6 +26,12 @@ __all__ = ["merge_settings", "Settings", "setting", "GainSettings", "SeomOptions
 #: Settings whose forms exclude each other (``sliding: {c}`` or ``{Q}``): an override
 #: replaces them whole instead of merging.
 REPLACED_WHOLE = ("sliding",)
+
+
+def _fields(obj) -> tuple:
+    """dataclasses.fields of a Settings subclass or instance (the base class itself is not a
+    dataclass, which the type checker cannot see through)."""
+    return fields(cast(Any, obj))
 
 
 def merge_settings(base: Mapping | None, overrides: Mapping | None,
@@ -134,14 +141,14 @@ class Settings:
         error, as is a key that is not a setting of the scheme.
         """
         section = dict(section or {})
-        names = [f.name for f in fields(cls)]
+        names = [f.name for f in _fields(cls)]
         unknown = sorted(set(section) - set(names))
         if unknown:
             owner = f"of {section['scheme']}" if isinstance(section.get("scheme"), str) else "here"
             raise SynthesisError(f"{path}.{unknown[0]} is not a setting {owner} (its settings: "
                                  f"{', '.join(names)})")
         values = {}
-        for f in fields(cls):
+        for f in _fields(cls):
             where, raw = f"{path}.{f.name}", section.get(f.name)
             nested, check = f.metadata["nested"], f.metadata["check"]
             if nested is not None:
@@ -163,19 +170,19 @@ class Settings:
     def json_schema(cls) -> dict:
         """Property name -> JSON schema of the scheme's own settings (model-format §3;
         ``scheme`` and ``sample_time`` are common to all and not included)."""
-        return {f.name: f.metadata["schema"] for f in fields(cls)
+        return {f.name: f.metadata["schema"] for f in _fields(cls)
                 if f.name not in ("scheme", "sample_time")}
 
     def as_dict(self) -> dict:
         """Field name -> value (nested sections as dicts), values as written."""
         return {f.name: (getattr(self, f.name).as_dict() if f.metadata["nested"] is not None
-                         else getattr(self, f.name)) for f in fields(self)}
+                         else getattr(self, f.name)) for f in _fields(self)}
 
     @classmethod
     def documentation(cls) -> dict:
         """Field name -> (unit, documentation, default) of the settings."""
         out = {}
-        for f in fields(cls):
+        for f in _fields(cls):
             default = (f.default if f.default is not MISSING else
                        (f.default_factory() if f.default_factory is not MISSING else None))
             out[f.name] = (f.metadata["unit"], f.metadata["doc"], default)

@@ -20,7 +20,7 @@ __all__ = ["template", "c_float", "c_list", "doc_lines", "casadi_static", "resol
 
 def template(name: str) -> Template:
     """The C template ``templates/<name>``."""
-    text = resources.files("smcgen.codegen").joinpath("templates", name).read_text("utf-8")
+    text = resources.files("smcgen.codegen").joinpath("templates").joinpath(name).read_text("utf-8")
     return Template(text)
 
 
@@ -70,7 +70,8 @@ def resolve_flags(text: str, flags: dict) -> str:
     >>> resolve_flags("a\\n#if USE_OBS\\nb\\n#else\\nc\\n#endif\\n", {"USE_OBS": 0})
     'a\\nc\\n'
     """
-    out, stack = [], []          # stack entries: None (kept directive) or [active, taken]
+    out: list[str] = []
+    stack: list[list[bool] | None] = []     # None: a kept directive; [active]: a flag's
     for line in text.splitlines(keepends=True):
         m = _DIRECTIVE.match(line.strip())
         if m and m.group(1) == "if" and m.group(3) in flags and "(" not in line:
@@ -80,8 +81,8 @@ def resolve_flags(text: str, flags: dict) -> str:
         if m and m.group(1) in ("if", "ifdef", "ifndef", "elif") or (
                 line.lstrip().startswith("#if") and not m):
             stack.append(None)
-        elif m and m.group(1) == "else" and stack and stack[-1] is not None:
-            stack[-1][0] = not stack[-1][0]
+        elif m and m.group(1) == "else" and stack and (entry := stack[-1]) is not None:
+            entry[0] = not entry[0]
             continue
         elif m and m.group(1) == "endif":
             top = stack.pop() if stack else None

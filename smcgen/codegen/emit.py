@@ -39,6 +39,10 @@ from smcgen.version import __version__
 
 __all__ = ["generate", "law_hash", "casadi_static", "resolve_flags"]
 
+#: The versions of the two generators whose output is emitted (pinned in pyproject.toml).
+CASADI_VERSION: str = ca.__version__  # type: ignore[attr-defined]
+SYMPY_VERSION: str = sp.__version__
+
 def _canonical(obj):
     """JSON-ready canonical form of a law's content: SymPy objects by ``srepr``, floats
     by ``repr`` (exact), mappings with sorted keys, dataclasses by their fields (and
@@ -71,7 +75,7 @@ def law_hash(law: ControllerLaw) -> str:
     Unlike a fingerprint of smcgen's sources, it changes only when what is emitted can
     change, so ``generated/`` is rewritten only for a real change of the code."""
     fields = {f: getattr(law, f) for f in law.__dataclass_fields__ if f != "model_hash"}
-    doc = {"law": _canonical(fields), "casadi": ca.__version__, "sympy": sp.__version__}
+    doc = {"law": _canonical(fields), "casadi": CASADI_VERSION, "sympy": SYMPY_VERSION}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:32]
 
 
@@ -97,7 +101,7 @@ def _base(law: ControllerLaw, name: str, lhash: str, note: str) -> dict:
     state_doc.append("head, status: ring-buffer index, status bits of the last step")
     return {
         "NAME": name, "SCHEME": law.scheme, "VERSION": __version__, "HASH": lhash,
-        "CASADI_VERSION": ca.__version__, "SYMPY_VERSION": sp.__version__,
+        "CASADI_VERSION": CASADI_VERSION, "SYMPY_VERSION": SYMPY_VERSION,
         "TITLE": comment(law.settings.get("title", name), "title"),
         "TIME_UNIT": comment(law.settings.get("time_unit", "time units"), "time_unit"),
         "INPUT": law.input, "U_ABS_LO": c_float(uop + lo), "U_ABS_HI": c_float(uop + hi),
@@ -169,7 +173,7 @@ def _manifest(law: ControllerLaw, name: str, lhash: str, content_hash: str,
     return {
         "smcgen": __version__, "name": name, "scheme": law.scheme,
         "law_hash": lhash, "content_hash": content_hash,
-        "versions": {"casadi": ca.__version__, "sympy": sp.__version__},
+        "versions": {"casadi": CASADI_VERSION, "sympy": SYMPY_VERSION},
         "version_string": f"smcgen {__version__} {name} {lhash}",
         "sizes": {"NX": ic["NX"], "NY": ic["NY"], "NU": ic["NU"], "NBUF": ic["NBUF"]},
         "state_fields": [{"name": f.name, "length": f.length, "doc": f.doc}

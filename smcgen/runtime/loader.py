@@ -15,6 +15,7 @@ import hashlib
 import shutil
 from pathlib import Path
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 
@@ -42,7 +43,8 @@ def _multi_loop(scheme: str) -> bool:
 
 
 def _struct_type(name: str, fields: list) -> type:
-    layout = [(f["name"], ctypes.c_double * int(f["length"])) for f in fields]
+    layout: list[tuple[str, Any]] = [(f["name"], ctypes.c_double * int(f["length"]))
+                                     for f in fields]
     layout += [("head", ctypes.c_int), ("status", ctypes.c_int)]
     return type(f"{name}_state", (ctypes.Structure,), {"_fields_": layout})
 
@@ -157,7 +159,7 @@ class CompiledController:
         else:
             self._setpoint(self._sp, float(r))
 
-    def step(self, y) -> float:
+    def step(self, y) -> float | np.ndarray:
         """One sample: measured values (absolute units, manifest order) -> input (absolute)."""
         try:
             self._y[:] = y               # one slice copy: the cheapest FFI path (benchmarks)

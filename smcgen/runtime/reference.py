@@ -56,6 +56,11 @@ class NonlinearReferenceBase:
     the observer of a ControllerLaw, its constants, and the end of the step that advances
     the observer (4.56) and the predictor (3.20) exactly as the C templates do."""
 
+    # set by each scheme's reset()
+    xs: list[float]
+    xt: list[float]
+    xo: list[float]
+
     def __init__(self, law: ControllerLaw):
         self.law = law
         fl = law.functions["law"]
