@@ -13,7 +13,8 @@ controller:
   beta: 0.4
   delta: 0.25          # ±25 % parametric uncertainty (2.31)
   predictor: {delay: 8.0}
-scenarios:                   # setpoint step r = 0.5 (SPEC §3.6: the thesis gives none)
+# setpoint step r = 0.5; the thesis gives none (docs/method.md, Conventions and thesis errata)
+scenarios:
   nominal:
     title: nominal plant
     figure: "2.2"

@@ -13,7 +13,7 @@ controller:
   beta: 0.4
   delta: 0.25
   predictor: {delay: 5.0}
-scenarios:                   # setpoint step r = 0.5 (SPEC §3.6)
+scenarios:                   # setpoint step r = 0.5 (docs/method.md, Conventions and thesis errata)
   nominal:
     title: nominal plant, optimal surface
     figure: "2.4"

@@ -1,6 +1,7 @@
 # Example 2.3: high-order process e^{-2s}/(s + 1)^5 (2.42), controlled through a SOPDT
 # model (thesis identification: a1 = 0.2291, a2 = 0.8465, b1 = 0.2291, theta = 3.3,
-# from a closed-loop experiment whose data is not in the thesis; SPEC, Conventions).
+# from a closed-loop experiment whose data is not in the thesis; docs/method.md, Conventions
+# and thesis errata).
 smcgen: 1
 name: ex2_3_high_order
 title: High-order process (thesis Example 2.3)
@@ -19,7 +20,7 @@ controller:
   beta: 0.4
   delta: 0.25
   predictor: {}          # the identified delay, rounded to whole samples
-scenarios:                   # setpoint step r = 0.5 (SPEC §3.6)
+scenarios:                   # setpoint step r = 0.5 (docs/method.md, Conventions and thesis errata)
   nominal:
     title: true plant e^(-2s)/(s+1)^5
     figure: "2.6"

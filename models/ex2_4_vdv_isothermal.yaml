@@ -1,4 +1,5 @@
-# Example 2.4: isothermal Van de Vusse reactor (2.44), in minutes (SPEC, Conventions).
+# Example 2.4: isothermal Van de Vusse reactor (2.44), in minutes (docs/method.md, Conventions
+# and thesis errata).
 # A -> B -> C, 2A -> D; the input is the dilution rate um = F/V [1/min], u_s = 4/7.
 # The output C_B shows inverse response (non-minimum phase). The ch. 2 controller is
 # designed on the identified SOPDT-with-zero model (thesis §2.1.5), replaced by the

@@ -237,7 +237,7 @@ def _regenerate(args) -> int:
 
 
 def _resolved_settings(an):
-    """The controller settings with defaults filled (model-format §3), or a note why not."""
+    """The controller settings, defaults filled (docs/model-format.md §3), or a note why not."""
     from smcgen.ir import thaw
     from smcgen.pipeline import synthesize
     from smcgen.schemes import scheme_names

@@ -105,7 +105,7 @@ class StateSpace:
 
 @dataclass(frozen=True)
 class StepResponse:
-    """Step-response data (model-format.md §5): time, inputs and outputs."""
+    """Step-response data (docs/model-format.md §5): time, inputs and outputs."""
 
     source: str
     t: tuple
@@ -167,7 +167,7 @@ class Linearization:
 
 @dataclass(frozen=True)
 class Analysis:
-    """The output of the analysis stage (SPEC, Pipeline stage 2).
+    """The output of the analysis stage (docs/method.md, Pipeline, stage 2, and Analysis).
 
     For state-space processes the fields from ``relative_degree`` to
     ``steady_state`` are set; ``normal_form`` is None when the output is

@@ -144,7 +144,7 @@ class Scheme:
         return _resolve(self.reference)
 
     def settings_schema(self) -> dict:
-        """JSON-schema fragment of the scheme's own settings (model-format §3): property
+        """JSON-schema fragment of the scheme's own settings (docs/model-format.md §3): property
         name -> schema, without ``scheme`` and ``sample_time`` (common to all)."""
         return self.settings_class().json_schema()
 

@@ -1,6 +1,6 @@
 """Controller settings: the model's section merged with overrides, typed, defaults filled.
 
-A scenario's ``controller:`` overrides (model-format §4) are merged key by key
+A scenario's ``controller:`` overrides (docs/model-format.md §4) are merged key by key
 into the model's section (:func:`merge_settings`); a ``null`` removes a setting
 (``predictor: null`` runs without predictor). The merged section becomes the
 scheme's frozen settings dataclass (``AdaptiveSettings.from_mapping(section)``),
@@ -63,7 +63,7 @@ def merge_settings(base: Mapping | None, overrides: Mapping | None,
 # --- typed settings --------------------------------------------------------------------
 # One frozen dataclass per scheme (the registry, smcgen.schemes, names each scheme's).
 # A field's metadata carries its unit, its documentation, the JSON-schema fragment of the
-# model file (model-format §3) and the check ``from_mapping`` applies; nested sections
+# model file (docs/model-format.md §3) and the check ``from_mapping`` applies; nested sections
 # (``gain``, ``nfc``, ``estimator``, ``seom``) are dataclasses of their own. Numbers are
 # kept as written (an int stays an int): the resolved settings of a law, and so its law
 # hash and manifest, are built from them exactly as from the dicts before. Sections of
@@ -168,7 +168,7 @@ class Settings:
 
     @classmethod
     def json_schema(cls) -> dict:
-        """Property name -> JSON schema of the scheme's own settings (model-format §3;
+        """Property name -> JSON schema of the scheme's own settings (docs/model-format.md §3;
         ``scheme`` and ``sample_time`` are common to all and not included)."""
         return {f.name: f.metadata["schema"] for f in _fields(cls)
                 if f.name not in ("scheme", "sample_time")}
@@ -343,7 +343,8 @@ class NfcSettings(Settings):
 
 @dataclass(frozen=True, kw_only=True)
 class LinearSettings(Settings):
-    """``sopdt_smc``, ``fopdt_smc`` (thesis ch. 2; SPEC §3.6: α = 0.1, β = 0.4, Δ = ±25 %)."""
+    """``sopdt_smc``, ``fopdt_smc`` (thesis ch. 2; α = 0.1, β = 0.4, Δ = ±25 %:
+    docs/method.md, sopdt_smc and fopdt_smc)."""
 
     scheme: str | None = _SCHEME
     sample_time: float = _sample_time()

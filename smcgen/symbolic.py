@@ -1,6 +1,6 @@
 """Shared symbolic helpers: the "vanishes" test and exact-to-float evaluation.
 
-"Vanishes" (SPEC, Pipeline stage 2) means *symbolically zero after
+"Vanishes" (docs/method.md, Analysis) means *symbolically zero after
 simplification*. Deciding it by ``simplify`` alone is slow and, for large
 expressions, unreliable; so :func:`vanishes` first evaluates the expression at
 random rational points, at 30 and at 60 digits. A value that is the same to

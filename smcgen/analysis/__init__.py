@@ -1,6 +1,6 @@
 """Analysis stage: :class:`~smcgen.ir.ProcessModel` -> :class:`~smcgen.ir.Analysis`.
 
-For a state-space process (SPEC, Pipeline stage 2): Lie derivatives and the
+For a state-space process (docs/method.md, Analysis): Lie derivatives and the
 relative degrees ρ, κ, w (3.3); the matching class; the linearization, its
 poles, zeros and zero polynomial (4.8); the minimum-phase verdict; the normal
 form and zero dynamics (3.4)-(3.12); Ψ_j, Q̃_j and the zero assignment for a

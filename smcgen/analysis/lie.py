@@ -104,7 +104,8 @@ def relative_degree(h, f, g, x, boxes, at_op: dict) -> RelativeDegree:
 
 def first_nonvanishing(lf: Sequence[sp.Expr], field: Sequence[sp.Expr], x, boxes, f=None,
                        name: str = "Δ") -> int | None:
-    """min{m : L_field L_f^{m-1} h ≠ 0} over m = 1..n, or None (κ, w of §6).
+    """min{m : L_field L_f^{m-1} h ≠ 0} over m = 1..n, or None
+    (κ, w of docs/model-format.md §6).
 
     ``lf`` holds L_f^k h for k = 0.. at least ρ-1; it is extended with ``f`` as needed.
     """

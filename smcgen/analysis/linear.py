@@ -1,8 +1,8 @@
 """Linearization at the operating point, poles, zeros and zero polynomials, eq. (4.8)-(4.9).
 
 A = ∂f/∂x(0) is the Jacobian of the *deviation* model (it includes u_s ∂g/∂x,
-SPEC Conventions), B = g(0), C = ∂h/∂x(0). The zero polynomial is the
-adjugate numerator P̃(s) = C · Adj(sI − A) · B (4.8), not divided by
+docs/method.md, Conventions and thesis errata), B = g(0), C = ∂h/∂x(0). The zero
+polynomial is the adjugate numerator P̃(s) = C · Adj(sI − A) · B (4.8), not divided by
 det(sI − A); Q̃_j (4.9) is the same with C replaced by ∂Ψ_j/∂x(0).
 
 Above 4 states the symbolic adjugate's cost grows factorially (6 states take

@@ -5,7 +5,7 @@ the nominal model plus k̂_0i sat((y − ŷ)/β_ob). In the boundary layer the
 reduced error dynamics are ė_r = (A_r − (K_r/k̂_0m) C_r) e_r, where
 A_r = ∂f_r/∂x_r(0) and C_r = ∂f_m/∂x_r(0) (Appendix D). Appendix D's formula
 [k01; k02] = k03 P1ᵀ R_r⁻¹ (b_r − a_r)ᵀ is exactly pole placement of that
-matrix (SPEC, Conventions); here it is computed for any n by Ackermann's
+matrix (docs/method.md, Conventions and thesis errata); here it is computed for any n by Ackermann's
 formula on the pair (A_r, C_r).
 """
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Render an :class:`~smcgen.ir.Analysis` for people (text) and programs (JSON, model-format §6).
+"""Render an :class:`~smcgen.ir.Analysis` for people (text) and programs (JSON,
+docs/model-format.md §6).
 
 In: an Analysis. Out: a JSON-ready dict (numbers as numbers, polynomials as
 coefficient lists highest power first, complex values as [re, im]) or a
@@ -39,7 +40,7 @@ def _tf_json(t) -> dict:
 
 
 def analysis_json(an: Analysis) -> dict:
-    """The object printed by ``smcgen analyze --json`` (model-format.md §6)."""
+    """The object printed by ``smcgen analyze --json`` (docs/model-format.md §6)."""
     m = an.model
     out: dict = {"name": m.name, "title": m.title, "process": m.kind.value,
                  "time_unit": m.time_unit}

@@ -5,13 +5,14 @@ curve. Q̃_j(s) = ∂Ψ_j/∂x(0) · Adj(sI − A) · g(0) (4.9) has no constant
 The auxiliary output h_e = h + Σ ε_j Ψ_j (4.4) has the zero polynomial
 P̃ + Σ ε_j Q̃_j; Lemma 4.2 assigns it to P̃_d(s) = P̃(0) Π (1 − s/z_j) (4.10),
 a linear system in the coefficients of s¹…s^{n−1} (4.6)-(4.7). The default
-desired zeros z⁰ keep the LHP zeros and mirror the RHP ones (SPEC §3.4).
+desired zeros z⁰ keep the LHP zeros and mirror the RHP ones (docs/method.md,
+Non-minimum-phase outputs).
 
 The SEOM y_s = y + (y_e − y) e^{−λ_s t} (4.11) has L_g h_s(0, t) =
 L_g h(0) + (L_g h_e(0) − L_g h(0)) e^{−λ_s t}. When L_g h and L_g h_e have
 opposite signs it vanishes at the *singular time*
-t* = ln(1 − L_g h_e/L_g h)/λ_s (SPEC, Conventions), and the b̂_min margin of
-the sliding law is lost earlier, when 1 − sup|Δa/a| falls below b̂_min.
+t* = ln(1 − L_g h_e/L_g h)/λ_s (docs/method.md, Non-minimum-phase outputs), and the
+b̂_min margin of the sliding law is lost earlier, when 1 − sup|Δa/a| falls below b̂_min.
 """
 from __future__ import annotations
 
@@ -51,7 +52,8 @@ class SeomResult:
 
 
 def psi_functions(f, g) -> tuple:
-    """Ψ_j = f_j g_n − f_n g_j, j = 1..n−1 (4.5), with the SPEC's sign convention."""
+    """Ψ_j = f_j g_n − f_n g_j, j = 1..n−1 (4.5), the sign of docs/method.md,
+    Conventions and thesis errata."""
     n = len(f)
     return tuple(f[j] * g[n - 1] - f[n - 1] * g[j] for j in range(n - 1))
 

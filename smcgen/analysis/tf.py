@@ -5,7 +5,8 @@
 - SOPDT with zero (−b2 s + b1) e^{−θs}/(s² + a2 s + a1) (2.20): the zero is replaced by an
   equivalent delay, numerator b1 and delay θ + b2/b1 (2.21)-(2.22).
 - Optimal sliding surface for Q = [[q11, q12], [q12, q22]] > 0 (2.10)-(2.14):
-  p = −q12 + √(q11 q22), c1 = p + q12 = √(q11 q22), c2 = q22 (SPEC, Conventions).
+  p = −q12 + √(q11 q22), c1 = p + q12 = √(q11 q22), c2 = q22 (docs/method.md, Conventions and
+  thesis errata).
 - Transfer matrices: RGA Λ = K ∘ (K⁻¹)ᵀ (Bristol 1966), pairing, static decouplers
   D_ij = −K_ij/K_ii, i the output (row) index (2.39).
 """
@@ -110,7 +111,7 @@ def suggest_pairing(rga) -> tuple:
 def static_decouplers(K, pairing=None) -> np.ndarray:
     """D with D_ij = −K_ij/K_ii (inputs reordered by ``pairing``), unit diagonal (2.39).
 
-    ``K @ D`` is diagonal for a 2x2 process (SPEC, Conventions).
+    ``K @ D`` is diagonal for a 2x2 process (docs/method.md, Conventions and thesis errata).
     """
     K = np.asarray(K, float)
     n = K.shape[0]

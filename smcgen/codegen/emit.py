@@ -4,7 +4,7 @@ CasADi generates C for the numeric functions of the law (``NAME_law``,
 ``NAME_pred``: an RK4 step unrolled in SX, with common-subexpression
 elimination; :mod:`smcgen.codegen.casadi_bridge`); a hand-written template
 (package data) holds the persistent state and the step of the scheme, and
-exposes the embedding contract of the SPEC. :func:`generate` fills what every
+exposes the embedding contract (docs/c-contract.md). :func:`generate` fills what every
 template shares; the scheme's emitter (:mod:`smcgen.codegen.emitters`, named by
 the registry :mod:`smcgen.schemes`) adds its own parts. Output is produced in
 memory and is deterministic: no timestamps, no paths, floats printed with

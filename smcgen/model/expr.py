@@ -1,6 +1,6 @@
 """Restricted expression parser: model-file text -> SymPy expression, never evaluated.
 
-The grammar is that of model-format.md §1: numbers, declared names,
+The grammar is that of docs/model-format.md §1: numbers, declared names,
 ``+ - * / **``, parentheses and the functions exp, log, sqrt, sin, cos, tan,
 tanh, abs, sign, min, max. The text is checked character by character, parsed
 by Python's :mod:`ast` (a parser, not an evaluator), and every node is checked

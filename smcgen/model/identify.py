@@ -1,6 +1,6 @@
 """Identification of FOPDT, SOPDT and SOPDT-with-zero models from a step response.
 
-In: step-response data (a CSV file, model-format §5, or the exact step response of a
+In: step-response data (a CSV file, docs/model-format.md §5, or the exact step response of a
 transfer-function model). Out: :class:`Identified` — the fitted parameters, the fit
 (NRMSE) and both curves. The fit is least squares on the time response with a
 bounded delay search: a grid of delays θ ∈ [0, θ_max], the other parameters fitted
@@ -42,7 +42,7 @@ class Identified:
     source: str
 
     def json(self) -> dict:
-        """The object of model-format §7."""
+        """The object of docs/model-format.md §7."""
         return {"model": self.kind, **{k: float(v) for k, v in self.params.items()},
                 "nrmse": float(self.nrmse)}
 
@@ -196,7 +196,7 @@ def identify(kind: str, t, y, source: str = "data", theta_max: float | None = No
 
 
 def model_text(res: Identified, name: str, time_unit: str, input_limits=None) -> str:
-    """A model file (model-format §2) with the identified transfer function and a
+    """A model file (docs/model-format.md §2) with the identified transfer function and a
     starting controller section (thesis ch. 2 defaults), ready for ``smcgen compile``."""
     p = res.params
     if res.kind == "fopdt":

@@ -1,6 +1,6 @@
 """Model stage: a model file -> a validated, frozen :class:`~smcgen.ir.ProcessModel`.
 
-In: a path to a YAML model file (model-format.md). Out: ``ProcessModel`` with
+In: a path to a YAML model file (docs/model-format.md). Out: ``ProcessModel`` with
 the process in deviation variables, split into f, g, Δf, Δg by affinity in
 the input, or with its transfer function(s). Every problem is a
 :class:`~smcgen.errors.ModelError` located at the YAML node that causes it.
@@ -41,8 +41,8 @@ from smcgen.symbolic import Undecidable, to_float, vanishes
 __all__ = ["load_model", "load_model_text", "DEFAULT_EQUILIBRIUM_TOLERANCE"]
 
 #: Relative equilibrium tolerance: |dX/dt| at the operating point over the largest
-#: term of that balance. The thesis prints operating points to 4-5 digits (SPEC,
-#: Conventions: the ch. 4 point is an equilibrium to ~1e-5 relative).
+#: term of that balance. The thesis prints operating points to 4-5 digits (docs/method.md,
+#: Conventions and thesis errata: the ch. 4 point is an equilibrium to ~1e-5 relative).
 DEFAULT_EQUILIBRIUM_TOLERANCE = 1e-4
 
 _RESERVED = set(FUNCTIONS)
@@ -439,7 +439,7 @@ def load_model_text(data: bytes | str, file: str = "<string>") -> ProcessModel:
 
 
 def load_model(path) -> ProcessModel:
-    """Load and validate a model file (model-format.md) into a :class:`ProcessModel`.
+    """Load and validate a model file (docs/model-format.md) into a :class:`ProcessModel`.
 
     Raises
     ------

@@ -1,4 +1,4 @@
-"""Structural validation of a model file (model-format.md §1-§4) with located errors.
+"""Structural validation of a model file (docs/model-format.md §1-§4) with located errors.
 
 In: a :class:`~smcgen.model.yamlsafe.Document`. Out: nothing, or the first
 structural problem (in file order) as a :class:`~smcgen.errors.ModelError`:
@@ -65,7 +65,7 @@ _rational = _obj({"num": {"type": "array", "items": _numexpr, "minItems": 1},
 TRANSFER_FUNCTION = {"type": "object", "oneOf": [_fopdt, _sopdt, _sopdt_zero, _rational]}
 
 _COMMON = {"scheme": {"type": "string"}, "sample_time": _pos}
-#: Settings each scheme uses (model-format.md §3); anything else is an error. Each
+#: Settings each scheme uses (docs/model-format.md §3); anything else is an error. Each
 #: scheme's part is its settings dataclass's schema (smcgen.settings), from the registry.
 SCHEMES: dict[str, dict] = {s.value: REGISTRY[s].settings_schema() for s in REGISTRY}
 CONTROLLER = {
@@ -362,8 +362,9 @@ def validate_structure(doc: Document) -> None:
 def validate_scenario_controllers(doc: Document) -> None:
     """Validate each scenario's ``controller:`` overrides as the controller section itself.
 
-    The model's section merged with the overrides (as synthesis merges them, model-format
-    §4) must satisfy :data:`CONTROLLER` for its scheme; a ``null`` override is checked in
+    The model's section merged with the overrides (as synthesis merges them,
+    docs/model-format.md §4) must satisfy :data:`CONTROLLER` for its scheme; a ``null``
+    override is checked in
     place, so it is allowed only where the schema allows null (``predictor: null``,
     ``observer: null``) and an unknown key is an error even when null. Errors point at the
     override. Call after :func:`validate_structure`.

@@ -1,4 +1,4 @@
-"""Step-response data (model-format.md §5): CSV -> :class:`~smcgen.ir.StepResponse`.
+"""Step-response data (docs/model-format.md §5): CSV -> :class:`~smcgen.ir.StepResponse`.
 
 Header ``t,u,y`` (or ``t,u1,u2,y1,y2`` for several channels), one sample per
 row, strictly increasing ``t``. Problems are located ``file:line:col`` errors:

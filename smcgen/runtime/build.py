@@ -30,7 +30,7 @@ from smcgen.ir import GeneratedCode
 __all__ = ["BuiltLibrary", "build", "build_runner", "CFLAGS", "find_compiler", "write_sources",
            "cached_build", "build_lock", "file_sha256"]
 
-#: Strict flags for the whole translation unit (SPEC, embedding contract).
+#: Strict flags for the whole translation unit (docs/c-contract.md, Build).
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")
 _SHARED = ("-fPIC", "-shared", "-fvisibility=hidden")
 

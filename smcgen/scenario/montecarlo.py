@@ -2,13 +2,13 @@
 
 In: a :class:`~smcgen.ir.ProcessModel`, a scenario name and a :class:`MonteCarloSpec`.
 Out: :class:`MonteCarloResult` — the drawn plant of every sample, its closed-loop metrics
-(model-format §8), a decimated output trajectory, and a summary.
+(docs/model-format.md §8), a decimated output trajectory, and a summary.
 
 The controller is the model's, synthesized and compiled once and never changed: only the
 plant varies, as it would on the real process. Each sample draws, independently and
 uniformly (NumPy ``default_rng(seed)``, so a run is reproducible):
 
-- every uncertain parameter over its design range (model-format §2, ``uncertain:``) —
+- every uncertain parameter over its design range (docs/model-format.md §1, ``uncertain:``) —
   the ranges (3.16)-(3.17) the bounds f_max, b_min are meant to cover;
 - with ``spread`` F > 0, every physical parameter p → p·U(1 − F, 1 + F) (state-space
   models); for a transfer-function process the gain K → K·U(1 ± F) and the time scale of
@@ -26,10 +26,10 @@ A transfer-function model has no ``uncertain:`` section; its design uncertainty 
 controller's ``delta`` (±Δ on K, τ, θ, thesis (2.31)), which is then the default of both
 spreads. The scenario's own ``plant:`` overrides are the centre of the draws (uncertain
 parameters are drawn over their ranges whatever the scenario sets). Physical parameter
-changes move the equilibrium unless ``hold_operating_point`` (model-format §4) is set,
+changes move the equilibrium unless ``hold_operating_point`` (docs/model-format.md §4) is set,
 in the scenario or here.
 
-A sample is *settled* when its settling time (2 % band, model-format §8) exists and
+A sample is *settled* when its settling time (2 % band, docs/model-format.md §8) exists and
 leaves at least the last 10 % of the horizon inside the band, *diverged* when its output
 is not finite or leaves 10× the initial error (or setpoint step). The summary gives the
 settled fraction with its 95 % Wilson interval, percentiles of the metrics, the worst
@@ -54,7 +54,7 @@ from smcgen.errors import ModelError, SynthesisError
 __all__ = ["MonteCarloSpec", "MonteCarloResult", "run_montecarlo", "default_scenario",
            "METRICS", "TRAJECTORY_POINTS"]
 
-#: Metrics recorded per sample (model-format §8 names; final_error as |e(T)|).
+#: Metrics recorded per sample (docs/model-format.md §8 names; final_error as |e(T)|).
 METRICS = ("iae", "ise", "settling_time", "overshoot", "tv_u", "max_abs_u", "saturated_time",
            "final_abs_error")
 #: Points of the output trajectory kept per sample (for the envelope plot).
@@ -559,7 +559,7 @@ def _outcome(metrics: dict, settled: np.ndarray, diverged: np.ndarray) -> dict:
 
 
 def summarize(res: MonteCarloResult) -> dict:
-    """Summary object of a run (docs/model-format.md, "montecarlo --json")."""
+    """Summary object of a run (docs/model-format.md §9; docs/json-outputs.md)."""
     from scipy.stats import spearmanr
     n = len(res.settled)
     iae = res.metrics["iae"]

@@ -1,4 +1,4 @@
-"""The "true" plant of a scenario as plain numeric functions (model-format §4).
+"""The "true" plant of a scenario as plain numeric functions (docs/model-format.md §4).
 
 In: a state-space :class:`~smcgen.ir.ProcessModel` and one scenario section.
 Out: :class:`PlantFunctions` (NumPy callables, no SymPy), for the simulator.

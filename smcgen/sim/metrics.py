@@ -1,4 +1,4 @@
-"""Closed-loop metrics (model-format §8) from a :class:`~smcgen.sim.closed_loop.SimResult`.
+"""Closed-loop metrics (docs/model-format.md §8) from a :class:`~smcgen.sim.closed_loop.SimResult`.
 
 - iae, ise: ∫|e| dt, ∫e² dt (trapezoid on the sample grid), e = y − r;
 - settling_time: first t after which |e| stays within 2% of the initial error (or of the

@@ -1,7 +1,7 @@
 """Write a simulation report: metrics (JSON, Markdown) and one plot per thesis figure.
 
 In: the model's name/title/units and ``{scenario: (SimResult, metrics, settings)}``.
-Out: files in the report folder (``metrics.json`` in the model-format §8 shape,
+Out: files in the report folder (``metrics.json`` in the docs/model-format.md §8 shape,
 ``metrics.md``, ``fig<N>.png`` with every scenario of a thesis figure in the same
 axes, ``<scenario>.png`` for a scenario without a figure), and the JSON object itself.
 Everything is rendered in memory and the files are written together at the end
@@ -25,7 +25,8 @@ METRIC_KEYS = ("iae", "ise", "settling_time", "overshoot", "tv_u", "max_abs_u",
 
 
 def report_json(results: dict) -> dict:
-    """``{"scenarios": {NAME: {"controller": {...metrics}, "status_flags": N}}}`` (§8)."""
+    """``{"scenarios": {NAME: {"controller": {...metrics}, "status_flags": N}}}``
+    (docs/model-format.md §8)."""
     out = {}
     for name, (_, met, settings) in results.items():
         entry = {"controller": {k: met[k] for k in METRIC_KEYS} | {

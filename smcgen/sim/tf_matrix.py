@@ -87,7 +87,7 @@ def run_matrix_loop(plant: MatrixPlant, controller, ts: float, horizon: float, *
 
 
 def matrix_metrics(res: SimResult) -> dict:
-    """Per-loop metrics (model-format §8) and their totals (sums; worst settling)."""
+    """Per-loop metrics (docs/model-format.md §8) and their totals (sums; worst settling)."""
     from dataclasses import replace
 
     from smcgen.sim.metrics import metrics

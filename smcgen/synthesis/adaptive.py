@@ -13,7 +13,7 @@ and the nonlinear predictor (3.20): ẋ* = f(x*) + g(x*) u(t),
 ẋ̃ = f(x̃) + g(x̃) u(t − θ̃), x̂ = x + x* − x̃, both started at the operating
 point and integrated with RK4 over each sample (u held, zero-order hold).
 θ̃ must be a whole number of samples, so the ring buffer of past commands is
-exact. Guards (SPEC, embedding contract; numbers in guards.py): a measurement
+exact. Guards (docs/c-contract.md, Guards; numbers in guards.py): a measurement
 that is not finite or is outside its window (the region widened by its width),
 or a non-finite intermediate, holds the last command; k̂ is projected onto
 [0, k_max]; |a(x̂)| below ``a_guard`` divides by ±a_guard instead
@@ -263,7 +263,7 @@ def predictor_observer(an: Analysis, settings, ts: float) -> PredictorObserver:
     ss = model.state_space
     x = ss.x
     nominal = model.nominal_values()
-    pred = settings.predictor            # model-format §3: absent or null = no predictor
+    pred = settings.predictor            # docs/model-format.md §3: absent or null = no predictor
     use_pred = pred is not None
     steps = 0
     if use_pred:

@@ -7,7 +7,7 @@ In: an :class:`~smcgen.ir.Analysis` of an n×n transfer matrix of FOPDT elements
   output); the inputs are reordered so that loop i is y_i – u_σ(i).
 - Loop i is the ``fopdt_smc`` law (2.27) on G_ii (with ``w_max`` a constant bound when
   given, else (2.31)); its predictor is fed the actual input u_i after the decoupler
-  (SPEC §3.2: feeding it v_i overshoots).
+  (docs/method.md, decentralized_smc: feeding it v_i overshoots).
 - Decouplers D_ij = −K_ij/K_ii (2.39). ``inverted`` (default): u_i = v_i + Σ_{j≠i} D_ij u_j,
   i.e. u = (I − D_off)⁻¹ v, which makes K (I − D_off)⁻¹ = diag(K_ii) so the loops see the
   gains they were designed on; ``forward``: u = D v; ``none``: u = v.

@@ -14,8 +14,9 @@ a SOPDT with zero is replaced by its equivalent delay θ + b2/b1 (2.20)-(2.22).
 
 FOPDT K e^{−θs}/(τs + 1): a = 1/τ, b = K/τ; x2 is the output, x̂2 = x2* + y − x̃2, and the
 integral state x̂1 = ∫(x̂2 − r) dt of the corrected prediction (explicit Euler per sample;
-SPEC §3.1); δ̂ = c1 x̂1 + c2 (x̂2 − r) and (2.27) with w_max = Δ1 a |x̂2| + Δ2 b ū (2.31),
-plus c1 r/(b c2) so that the equivalent control supplies r/K at steady state.
+docs/method.md, sopdt_smc and fopdt_smc); δ̂ = c1 x̂1 + c2 (x̂2 − r) and (2.27) with
+w_max = Δ1 a |x̂2| + Δ2 b ū (2.31), plus c1 r/(b c2) so that the equivalent control supplies
+r/K at steady state.
 ū = max(|u_lo|, |u_hi|); the command is clipped to the input limits.
 """
 from __future__ import annotations

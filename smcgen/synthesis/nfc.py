@@ -16,11 +16,12 @@ At the estimated state x̂ (observer and/or predictor as in chapter 3):
 with the bounds computed from the model's uncertainty, B(x) = max |Δb(x)| and
 A(x) = max |Δa(x)| · ū over the corners of the uncertain box (exact for the affine
 uncertainty of the thesis; (5.15)-(5.16) with |u| ≤ ū = the larger input limit,
-(5.14)). The NFC (5.22)-(5.29) maps (−δ, −δ̇) (SPEC Conventions: Table 5.1 maps positive
-inputs to a positive output) through M = (1 − e^{−αs})/(1 + e^{−αs}), n Gaussian terms
-per input and n² product rules to u* = Σ μ_p w_p / Σ μ_p, u_NFC = K3 u*; it learns by
-gradient descent with momentum on E = δ²/2 (5.30)-(5.35), with ∂δ/∂u* from the MNN
-estimator (5.36)-(5.48), a q-delay 2q-m2-1 network trained online on δ. The blend
+(5.14)). The NFC (5.22)-(5.29) maps (−δ, −δ̇) (docs/method.md, Conventions and thesis
+errata: Table 5.1 maps positive inputs to a positive output) through
+M = (1 − e^{−αs})/(1 + e^{−αs}), n Gaussian terms per input and n² product rules to
+u* = Σ μ_p w_p / Σ μ_p, u_NFC = K3 u*; it learns by gradient descent with momentum on
+E = δ²/2 (5.30)-(5.35), with ∂δ/∂u* from the MNN estimator (5.36)-(5.48), a q-delay
+2q-m2-1 network trained online on δ. The blend
 (5.49)-(5.50): d_s = min(|δ|/ψ, 1), u = (1 − d_s) u_NFC + d_s Δu + ũ. ``nfc.mode``
 ``smc_only`` (u = ũ + Δu) and ``nfc_only`` (u = u_NFC) give the comparisons of Fig 5.5.
 

@@ -1,4 +1,5 @@
-"""Baseline controllers run beside smcgen's on the same scenarios (SPEC §3.7).
+"""Baseline controllers run beside smcgen's on the same scenarios (docs/method.md,
+Baselines).
 
 Each is a Python controller with the generated controllers' interface
 (``step(y) -> u`` in absolute units, ``status``, ``state``, ``set_setpoint``). Names for a

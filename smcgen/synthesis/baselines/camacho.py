@@ -3,7 +3,7 @@
 O. Camacho and C. A. Smith, "Sliding mode control: an approach to regulate nonlinear
 chemical processes", ISA Transactions 39 (2000) 205-218; O. Camacho, R. Rojas and
 W. García-Gabín, "Some long time delay sliding mode control approaches", ISA
-Transactions 46 (2007, first presented 2003). Equations as given in the SPEC §3.7:
+Transactions 46 (2007, first presented 2003). Equations as given in docs/method.md, Baselines:
 
     λ1 = (θ + τ)/(θτ),  λ0 = λ1²/4,  K_D = (0.51/|K|)(τ/θ)^0.76,  δ = 0.68 + 0.12 |K K_D| λ1
     S = sign(K) [−dX/dt + λ1 e + λ0 ∫e],  e = R − X
@@ -13,7 +13,7 @@ X is the measured output (deviation); dX/dt a backward difference over one sampl
 ∫e a rectangle sum. The 2003 variant feeds the law with a Smith-predicted output
 X = y_m(t) + (y − y_m(t − θ)) of the delay-free FOPDT model y_m (its "internal model").
 A process that is not FOPDT is given the two-point (28.3 %/63.2 %) FOPDT fit of its
-model's step response (SPEC §3.7).
+model's step response (docs/method.md, Baselines).
 """
 from __future__ import annotations
 
@@ -114,7 +114,8 @@ class CamachoSMC:
 
 class DecentralizedCamacho:
     """Camacho & Rojas (2000): one Camacho SMC per diagonal loop of a transfer matrix,
-    with given λ1, λ0 per loop (Wood-Berry: 1.0599/0.4028 and 0.1/0.02, SPEC §3.6)."""
+    with given λ1, λ0 per loop (Wood-Berry: 1.0599/0.4028 and 0.1/0.02; docs/method.md,
+    Baselines)."""
 
     def __init__(self, loops, ts, limits, lam1=None, lam0=None):
         self.loops = [CamachoSMC(K, tau, theta, ts, limits,

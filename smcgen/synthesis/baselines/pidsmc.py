@@ -4,8 +4,8 @@ Source: Li, Wang and Gao (2001), as the thesis summarises it — "a compensation
 process nonlinearity, a linear feedback of state tracking errors, and a PID control of
 the sliding surface ... an adaptive strategy is utilized to tune the PID parameters
 online" with initial K_p = 6, K_i = 0.2, K_d = 0.5, λ = 2 and adaptation rates γ1 = γ2
-(SPEC §3.7). The paper is not in the thesis text; this is our reading of that summary
-(docs/decisions.md 53), on the normal form of the model (3.4)-(3.8):
+(docs/method.md, Baselines). The paper is not in the thesis text; this is our reading of
+that summary (docs/decisions.md 53), on the normal form of the model (3.4)-(3.8):
 
     s = Σ_{i=1}^{ρ} C(ρ−1, i−1) λ^{ρ−i} ξ_i          (ρ = 2: s = ξ2 + λ ξ1)
     u = [ −b − Σ_{i=1}^{ρ−1} C(ρ−1, i−1) λ^{ρ−i} ξ_{i+1}       nonlinearity compensation

@@ -6,9 +6,9 @@ compensated by the reduction z(t) = x(t) + ∫ e^{A(t−s−θ)} B u(s) ds, whic
 model equals x(t) + x*(t) − x̃(t) with the predictor states of (2.2)-(2.3); the state x(t)
 is the measured output and its backward-difference derivative (the method feeds back the
 full state, where the proposed scheme corrects only the output: "no output correction",
-SPEC §3.7). The law is the equivalent control of (2.15) with a *discontinuous* switching
-term −(α + c2 d_max) sign(δ)/(b1 c2): no boundary layer, hence the chattering the thesis
-reports.
+docs/method.md, Baselines). The law is the equivalent control of (2.15) with a
+*discontinuous* switching term −(α + c2 d_max) sign(δ)/(b1 c2): no boundary layer, hence
+the chattering the thesis reports.
 """
 from __future__ import annotations
 
