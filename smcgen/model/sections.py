@@ -91,13 +91,6 @@ def parse_transfer_function(ctx: Context, path, names: dict) -> TransferFunction
                                              "above denominator degree); a process is proper")
         return TransferFunction(TFForm.RATIONAL, tuple(num), tuple(den), theta,
                                 freeze({"theta": theta}))
-    for k, v in fl.items():
-        if v != 0 and not MIN_TF_MAGNITUDE <= abs(v) <= MAX_TF_MAGNITUDE:
-            raise ctx.error(path + (k,), f"{k} = {v:g} is outside the range a transfer "
-                                         f"function can be computed with ({MIN_TF_MAGNITUDE:g}"
-                                         f" to {MAX_TF_MAGNITUDE:g} in magnitude; tau**2 and "
-                                         "1/tau**2 must fit a double): use a time unit in "
-                                         "which the time constants are moderate numbers")
     for k in ("tau", "zeta", "a1"):
         if k in fl and fl[k] <= 0:
             raise ctx.error(path + (k,), f"{k} = {fl[k]:g} must be > 0 for a stable "
@@ -109,7 +102,13 @@ def parse_transfer_function(ctx: Context, path, names: dict) -> TransferFunction
             raise ctx.error(path + ("b1",), "b1 = 0 gives a zero static gain")
     elif "zeta" in spec:
         form = TFForm.SOPDT
-        num, den = (fl["K"],), (fl["tau"] ** 2, 2 * fl["zeta"] * fl["tau"], 1.0)
+        tau2 = fl["tau"] * fl["tau"]           # float product: inf or 0.0, never an exception
+        if not MIN_TAU2 <= tau2 <= MAX_TAU2:
+            raise ctx.error(path + ("tau",), f"tau = {fl['tau']:g}: tau**2 = {tau2:g} is outside "
+                                             "what the SOPDT realization and its laws (1/tau**2) "
+                                             "can use in a double; use a time unit in which the "
+                                             "time constants are moderate numbers")
+        num, den = (fl["K"],), (tau2, 2 * fl["zeta"] * fl["tau"], 1.0)
     else:
         form = TFForm.FOPDT
         num, den = (fl["K"],), (fl["tau"], 1.0)
@@ -118,10 +117,10 @@ def parse_transfer_function(ctx: Context, path, names: dict) -> TransferFunction
     return TransferFunction(form, tuple(num), tuple(den), theta, freeze(fl))
 
 
-#: Magnitudes of the FOPDT/SOPDT parameters (K, tau, zeta, theta, a1, a2, b1, b2) that the
-#: realization and the ch. 2 laws can square and invert within a double.
-MIN_TF_MAGNITUDE = 1e-100
-MAX_TF_MAGNITUDE = 1e100
+#: Range of tau**2 of a SOPDT that the realization and the ch. 2 laws (a1 = 1/tau**2) can use
+#: within a double.
+MIN_TAU2 = 1e-300
+MAX_TAU2 = 1e300
 
 
 def transfer_function_from_spec(spec, source: str = "<scenario>") -> TransferFunction:
