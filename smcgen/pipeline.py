@@ -22,13 +22,77 @@ _VERSIONS = {"casadi": "3.8.2", "sympy": "1.14.0"}   # pinned in pyproject.toml
 
 
 def load_model(path):
-    """Model stage: read and validate a model file (raises ModelError)."""
+    """Model stage: read and validate a model file into a :class:`~smcgen.ir.ProcessModel`.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A YAML model file (docs/model-format.md).
+
+    Returns
+    -------
+    ProcessModel
+        The process in deviation variables (f, g, Δf, Δg for a state-space process, or its
+        transfer function or matrix), with the controller section and the scenarios.
+
+    Raises
+    ------
+    ModelError
+        The file cannot be read or is not a valid model; the message names the file, the
+        line and column, and what to change.
+
+    Examples
+    --------
+    >>> import smcgen
+    >>> m = smcgen.load_model("models/ch3_cstr.yaml")
+    >>> m.name, m.kind.name, m.time_unit
+    ('ch3_cstr', 'STATE_SPACE', 'min')
+    >>> m.state_space.states, m.input_limits, m.delay
+    (('x1', 'x2'), (-10.0, 10.0), 0.5)
+    >>> list(m.scenarios)[:3]
+    ['nominal', 'without_predictor', 'disturbances']
+    >>> smcgen.load_model("models/no_such_model.yaml")
+    Traceback (most recent call last):
+    ...
+    smcgen.errors.ModelError: models/no_such_model.yaml: cannot read model file: ...
+    """
     from smcgen.model import load_model as _load
     return _load(path)
 
 
 def analyze(model):
-    """Analysis stage; an AnalysisError is re-raised with the stage and file as context."""
+    """Analysis stage: relative degree, matching, normal form, zeros, bounds of a model.
+
+    Parameters
+    ----------
+    model : ProcessModel
+        A loaded model (:func:`load_model`).
+
+    Returns
+    -------
+    Analysis
+        Relative degrees ρ, κ, w, the matching class, the linearization and zero
+        polynomial, minimum phase, the normal form and zero dynamics, the SEOM design,
+        the bounds, observer gains and the recommended scheme (docs/method.md, Analysis);
+        ``smcgen analyze --json`` prints it (docs/json-outputs.md).
+
+    Raises
+    ------
+    AnalysisError
+        The method cannot handle the model (e.g. an expression whose vanishing cannot be
+        decided, an unobservable state); re-raised with the stage and the file as context.
+
+    Examples
+    --------
+    >>> import smcgen
+    >>> an = smcgen.analyze(smcgen.load_model("models/ch3_cstr.yaml"))
+    >>> an.relative_degree, an.kappa, an.w, an.matching
+    (1, 1, 1, 'generalized')
+    >>> an.minimum_phase, an.recommended_scheme
+    (True, 'adaptive_smc')
+    >>> smcgen.analyze(smcgen.load_model("models/ex2_1_fopdt.yaml")).recommended_scheme
+    'fopdt_smc'
+    """
     from smcgen.analysis import analyze_model
     try:
         return analyze_model(model)
@@ -106,8 +170,50 @@ def generate(law):
 def compile(model, out_dir, overrides=None, compiler=None):
     """Model -> loaded :class:`~smcgen.runtime.CompiledController` in ``out_dir``.
 
-    ``model`` is a ProcessModel or a path. An unchanged model (same model hash)
-    reuses the library already in ``out_dir``.
+    Runs every stage: analysis, synthesis of the model's controller section, C code
+    generation, the build with the system C compiler (docs/c-contract.md, Build) and
+    the checked load. An unchanged model (same model hash) reuses the library already
+    in ``out_dir`` without any symbolic work.
+
+    Parameters
+    ----------
+    model : ProcessModel or str or pathlib.Path
+        A loaded model or the path of a model file; it needs a ``controller:`` section.
+    out_dir : str or pathlib.Path
+        The build folder (a cache keyed by the model hash); it receives ``NAME.c``,
+        ``NAME.h``, ``NAME.manifest.json`` and the library ``libNAME``.
+    overrides : dict, optional
+        Controller settings merged into the model's section (as a scenario's
+        ``controller:``, docs/model-format.md §4).
+    compiler : str, optional
+        The C compiler to run (default: the first of ``cc``, ``gcc``, ``clang`` found).
+
+    Returns
+    -------
+    CompiledController
+        The loaded controller: ``step(y) -> u`` in absolute units.
+
+    Raises
+    ------
+    ModelError
+        The file is invalid, or the controller section is missing or wrong.
+    AnalysisError, SynthesisError, CodegenError
+        A stage cannot handle the model or its settings (the message names the stage).
+    BuildError
+        The C compiler failed or is missing.
+
+    Examples
+    --------
+    >>> import tempfile, smcgen
+    >>> out = tempfile.mkdtemp()
+    >>> ctrl = smcgen.compile("models/ch3_cstr.yaml", out)
+    >>> ctrl.name, ctrl.ny, ctrl.nu, list(ctrl.manifest["measured"])
+    ('ch3_cstr', 2, 1, ['x1', 'x2'])
+    >>> round(ctrl.step([0.544, 1.686]), 4)        # x(0) = x_op + (0.4, 0.8)
+    -6.0058
+    >>> import os
+    >>> sorted(f for f in os.listdir(out) if not f.startswith("."))
+    ['ch3_cstr.c', 'ch3_cstr.h', 'ch3_cstr.manifest.json', 'ch3_cstr_casadi.inc', 'libch3_cstr...']
     """
     from smcgen.runtime import build, build_lock, cached_build, load
     if isinstance(model, (str, Path)):

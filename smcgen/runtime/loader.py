@@ -50,7 +50,46 @@ def _struct_type(name: str, fields: list) -> type:
 
 
 class CompiledController:
-    """A loaded generated controller: ``step(y) -> u``, ``reset()``, ``state``, ``status``."""
+    """A loaded generated controller: ``step(y) -> u``, ``reset()``, ``state``, ``status``.
+
+    Made by :func:`smcgen.compile` (or :func:`load` of a built library): the library's
+    SHA-256 and version string are checked against its manifest, then one persistent
+    ``NAME_state`` is allocated and initialised (``NAME_init``). Values are in the
+    model's absolute units, the measured values in the manifest's ``measured`` order
+    (docs/c-contract.md, API).
+
+    Parameters
+    ----------
+    built : BuiltLibrary
+        The built library and its manifest (:func:`smcgen.runtime.build`).
+
+    Attributes
+    ----------
+    name : str
+        The model name.
+    directory : pathlib.Path
+        The build folder of the library.
+    manifest : Mapping
+        The manifest (read-only): scheme, measured names, state fields, hashes, ...
+    ny, nu : int
+        Numbers of measured values and of inputs.
+    status : int
+        The status bits of the last step (1 bad measurement, 2 saturated, 4 guard).
+
+    Raises
+    ------
+    StaleLibraryError
+        The library does not match its manifest (hash, version string or sizes).
+
+    Examples
+    --------
+    >>> import tempfile, smcgen
+    >>> ctrl = smcgen.compile("models/ch3_cstr.yaml", tempfile.mkdtemp())
+    >>> ctrl.manifest["scheme"], ctrl.ny, ctrl.nu
+    ('adaptive_smc', 2, 1)
+    >>> round(ctrl.step([0.544, 1.686]), 4), ctrl.status
+    (-6.0058, 0)
+    """
 
     def __init__(self, built: BuiltLibrary):
         man = built.manifest
@@ -145,12 +184,60 @@ class CompiledController:
         return self._sp
 
     def reset(self) -> None:
-        """``NAME_init``: back to the operating point."""
+        """``NAME_init``: back to the operating point.
+
+        Predictor, adaptive gain, integral states, observer, last command and status are
+        reset as at construction; a setpoint goes back to the operating point.
+
+        Returns
+        -------
+        None
+
+        Examples
+        --------
+        >>> import tempfile, smcgen
+        >>> ctrl = smcgen.compile("models/ch3_cstr.yaml", tempfile.mkdtemp())
+        >>> u = ctrl.step([0.544, 1.686])
+        >>> ctrl.reset()
+        >>> abs(ctrl.step([0.144, 0.886])) < 1e-12     # at the operating point: u = u_op
+        True
+        """
         self._init(self._sp)
         self.status = 0
 
     def set_setpoint(self, r: float) -> None:
-        """Output setpoint in absolute units (linear schemes; ``NAME_set_setpoint``)."""
+        """Output setpoint in absolute units (linear schemes; ``NAME_set_setpoint``).
+
+        Parameters
+        ----------
+        r : float or sequence of float
+            The setpoint of the output; for ``decentralized_smc`` one value per output.
+
+        Returns
+        -------
+        None
+
+        Raises
+        ------
+        AttributeError
+            The scheme has no setpoint input (the nonlinear schemes regulate the
+            operating point).
+
+        Examples
+        --------
+        >>> import tempfile, smcgen
+        >>> out = tempfile.mkdtemp()
+        >>> ctrl = smcgen.compile("models/ex2_1_fopdt.yaml", out)
+        >>> ctrl.step([0.0])
+        0.0
+        >>> ctrl.set_setpoint(0.5)
+        >>> round(ctrl.step([0.0]), 4)
+        0.5513
+        >>> smcgen.compile("models/ch3_cstr.yaml", out).set_setpoint(1.0)
+        Traceback (most recent call last):
+        ...
+        AttributeError: ch3_cstr: this scheme has no setpoint input (a regulator)
+        """
         if self._setpoint is None:
             raise AttributeError(f"{self.name}: this scheme has no setpoint input (a regulator)")
         if self._multi:
@@ -160,7 +247,43 @@ class CompiledController:
             self._setpoint(self._sp, float(r))
 
     def step(self, y) -> float | np.ndarray:
-        """One sample: measured values (absolute units, manifest order) -> input (absolute)."""
+        """One sample: measured values (absolute units, manifest order) -> input (absolute).
+
+        Call it once per sample time; the status bits of the step are in ``status``
+        (and ``flags``). A measurement that is not finite or outside its window holds
+        the last command and sets bit 1 (docs/c-contract.md, Status bits and return
+        codes).
+
+        Parameters
+        ----------
+        y : sequence of float
+            The ``ny`` measured values, in the order of ``manifest["measured"]``.
+
+        Returns
+        -------
+        float or numpy.ndarray
+            The input to apply: a float for one input, an array of ``nu`` values for a
+            transfer matrix.
+
+        Raises
+        ------
+        ValueError
+            ``y`` does not hold ``ny`` numbers.
+
+        Examples
+        --------
+        >>> import tempfile, smcgen
+        >>> ctrl = smcgen.compile("models/ch3_cstr.yaml", tempfile.mkdtemp())
+        >>> u = ctrl.step([0.544, 1.686])
+        >>> round(u, 4), ctrl.status
+        (-6.0058, 0)
+        >>> ctrl.step([float("nan"), 1.686]) == u, ctrl.flags.name   # held
+        (True, 'BAD_MEASUREMENT')
+        >>> ctrl.step([1.0])
+        Traceback (most recent call last):
+        ...
+        ValueError: step() takes 2 measured value(s) (x1, x2); got [1.0]
+        """
         try:
             self._y[:] = y               # one slice copy: the cheapest FFI path (benchmarks)
         except (TypeError, ValueError):

@@ -459,7 +459,48 @@ def run_montecarlo(model, scenario: str | None = None, spec: MonteCarloSpec | No
                    out_dir="build", progress: Callable | None = None) -> MonteCarloResult:
     """Draw ``spec.samples`` plants around ``scenario`` and simulate each (see module).
 
-    ``progress(k)`` is called after every sample with the number done.
+    The controller is synthesized and compiled once; only the plant is drawn.
+
+    Parameters
+    ----------
+    model : ProcessModel or str or pathlib.Path
+        A loaded model or the path of a model file with a closed-loop scenario.
+    scenario : str, optional
+        The scenario to draw around; default ``nominal``, else the first closed-loop one.
+    spec : MonteCarloSpec, optional
+        Samples, seed, spreads, ``hold_operating_point``, ``compare``; default
+        ``MonteCarloSpec()`` (1000 samples, seed 0).
+    out_dir : str or pathlib.Path, default "build"
+        The build folder of the compiled controller and runner.
+    progress : callable, optional
+        Called as ``progress(k)`` after every sample with the number done.
+
+    Returns
+    -------
+    MonteCarloResult
+        The draws, per-sample metrics, settled and diverged flags, status bits, the
+        decimated trajectories and ``summary``, the object ``smcgen montecarlo --json``
+        prints (docs/model-format.md §9; docs/json-outputs.md).
+
+    Raises
+    ------
+    ModelError
+        No such scenario, an open-loop scenario, no scenario at all, or a transfer
+        function whose default spread (``controller.delta`` >= 1) must be given.
+    SynthesisError
+        The model has no controller section.
+
+    Examples
+    --------
+    >>> import tempfile, smcgen
+    >>> mc = smcgen.run_montecarlo("models/ch3_cstr.yaml", "nominal",
+    ...                            smcgen.MonteCarloSpec(samples=5, seed=1), tempfile.mkdtemp())
+    >>> mc.names, mc.draws.shape
+    (('e_f',), (5, 1))
+    >>> mc.summary["samples"], mc.summary["settled_fraction"], mc.summary["diverged"]
+    (5, 1.0, 0)
+    >>> round(mc.summary["metrics"]["iae"]["median"], 3)
+    0.52
     """
     from smcgen.pipeline import load_model
     if not hasattr(model, "scenarios"):

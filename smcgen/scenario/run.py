@@ -348,7 +348,48 @@ def _open_loop(model, name: str, sc):
 
 
 def simulate(model, scenario=None, out_dir="build", controller="runner"):
-    """Run one scenario (or all) and return ``{name: (SimResult, metrics, settings)}``."""
+    """Run one scenario (or all) and return ``{name: (SimResult, metrics, settings)}``.
+
+    Parameters
+    ----------
+    model : ProcessModel or str or pathlib.Path
+        A loaded model or the path of a model file with ``scenarios:``.
+    scenario : str, optional
+        The scenario to run; default: every scenario of the model.
+    out_dir : str or pathlib.Path, default "build"
+        The build folder of the compiled controller and runner.
+    controller : {"runner", "compiled", "reference"}, default "runner"
+        The simulation engine: the compiled closed-loop runner, a Python loop calling the
+        compiled step, or a Python loop calling the Python reference (docs/decisions.md 32).
+
+    Returns
+    -------
+    dict
+        Scenario name -> ``(SimResult, metrics, settings)``: the trajectories, the
+        metrics of docs/model-format.md §8 (``iae``, ``ise``, ``settling_time``, ...,
+        ``status_flags``) and the controller settings used.
+
+    Raises
+    ------
+    ModelError
+        The file is invalid or has no such scenario.
+    AnalysisError, SynthesisError, CodegenError, BuildError
+        The controller cannot be made (see :func:`smcgen.compile`).
+
+    Examples
+    --------
+    >>> import tempfile, smcgen
+    >>> runs = smcgen.simulate("models/ex2_1_fopdt.yaml", "nominal", tempfile.mkdtemp())
+    >>> res, metrics, settings = runs["nominal"]
+    >>> round(metrics["iae"], 3), round(metrics["max_abs_u"], 4), metrics["status_flags"]
+    (6.513, 0.5513, 0)
+    >>> len(res.t), round(float(res.y[-1]), 3), float(res.r[-1])   # y(T) and setpoint r
+    (1000, 0.508, 0.5)
+    >>> smcgen.simulate("models/ex2_1_fopdt.yaml", "nope", tempfile.mkdtemp())
+    Traceback (most recent call last):
+    ...
+    smcgen.errors.ModelError: models/ex2_1_fopdt.yaml: no scenario 'nope'; the model has: ...
+    """
     if isinstance(model, (str, Path)):
         model = load_model(model)
     names = [scenario] if scenario else list(model.scenarios)
