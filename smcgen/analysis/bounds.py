@@ -3,7 +3,10 @@
 The supremum is taken over the corners of the uncertain-parameter box and a
 deterministic sample of the operating region (``region:`` in the model file;
 without it, at the operating point only, which the report says). If a(x)
-changes sign in the region, the bound does not exist and b_min is −inf.
+changes sign in the region, the bound does not exist and b_min is −inf. If a(x),
+Δa(x) or the f_max function is undefined (NaN) or infinite at a sample, the bound
+does not exist either: an AnalysisError names the sample (narrow the region or fix
+the formula); such samples are never skipped.
 """
 from __future__ import annotations
 
@@ -13,11 +16,38 @@ from itertools import product
 import numpy as np
 import sympy as sp
 
+from smcgen.errors import AnalysisError
 from smcgen.symbolic import numeric_function
 
-__all__ = ["BMin", "b_min"]
+__all__ = ["BMin", "b_min", "FMax", "f_max"]
 
 _SAMPLES = 4000
+
+
+def _point(names, values) -> str:
+    """``x1 = x1_op + 0.25, e_f = 0.04``: a sample of the region (states are deviations)."""
+    parts = []
+    for sym, v in zip(names, values):
+        v = float(v)
+        if isinstance(sym, tuple):           # (state symbol,) marks a deviation state
+            sign = "-" if v < 0 else "+"
+            parts.append(f"{sym[0]} = {sym[0]}_op {sign} {abs(v):.6g}" if v != 0
+                         else f"{sym[0]} = {sym[0]}_op")
+        else:
+            parts.append(f"{sym} = {v:.6g}")
+    return ", ".join(parts)
+
+
+def _not_finite(what: str, value: float, names, values, over: str) -> AnalysisError:
+    kind = "undefined (NaN)" if np.isnan(value) else "infinite"
+    where = (" of the region" if over == "region" else "")
+    fix = ("narrow `region` to where the model's formulas are defined (a sqrt or log of a "
+           "state needs it >= 0 or > 0, a division by a state needs it non-zero) or fix the "
+           "formula" if over == "region" else
+           "fix the formula or choose another operating point")
+    return AnalysisError(f"bounds: auto: {what} is {kind} at the point{where} "
+                         f"{_point(names, values)}, so the bound over the {over} does not "
+                         f"exist; {fix}")
 
 
 @dataclass(frozen=True)
@@ -52,8 +82,16 @@ def b_min(a, da, x, op_dev_box: dict, unc_boxes: dict, nominal: dict, seed: int 
     corners = list(product(*[unc_boxes.get(s, (float(nominal.get(s, 0)),) * 2) for s in unc]))
     for corner in corners or [()]:
         args = [states[i] for i in range(len(x))] + [np.full(states.shape[1], v) for v in corner]
-        av = np.broadcast_to(np.asarray(fa(*args), dtype=float), (states.shape[1],))
-        dv = np.broadcast_to(np.asarray(fd(*args), dtype=float), (states.shape[1],))
+        with np.errstate(all="ignore"):
+            av = np.broadcast_to(np.asarray(fa(*args), dtype=float), (states.shape[1],))
+            dv = np.broadcast_to(np.asarray(fd(*args), dtype=float), (states.shape[1],))
+        for what, v in (("the input gain a(x) = L_g L_f^(rho-1) h", av),
+                        ("its uncertainty Δa(x) (3.17)", dv)):
+            bad = np.nonzero(~np.isfinite(v))[0]
+            if bad.size:
+                k = int(bad[0])
+                raise _not_finite(what, float(v[k]), [(str(xi),) for xi in x] + unc,
+                                  [states[i][k] for i in range(len(x))] + list(corner), over)
         if np.any(av == 0) or (av.min() < 0 < av.max()):
             return BMin(-np.inf, over, constant)
         worst = max(worst, float(np.max(np.abs(dv / av))))
@@ -90,12 +128,25 @@ def f_max(a, b, da, db, x, op_dev_box: dict, unc_boxes: dict, nominal: dict,
     pts = rng.uniform(lows, highs, size=(_SAMPLES, len(lows)))
     pts = np.vstack([pts, [np.where(np.array(c), highs, lows)
                            for c in product([0, 1], repeat=len(lows))]])
-    vals = np.abs(np.broadcast_to(np.asarray(fun(*pts.T), dtype=float), (len(pts),)))
-    vals = np.where(np.isfinite(vals), vals, 0.0)
+    over = "region" if op_dev_box else "operating point"
+    names = [(str(xi),) for xi in x] + unc
+    what = "the uncertainty f(x) = Δb − Δa b/a (3.16)"
+    with np.errstate(all="ignore"):
+        vals = np.abs(np.broadcast_to(np.asarray(fun(*pts.T), dtype=float), (len(pts),)))
+    bad = np.nonzero(~np.isfinite(vals))[0]
+    if bad.size:
+        raise _not_finite(what, float(vals[bad[0]]), names, pts[bad[0]], over)
     best = float(vals.max())
+
+    def objective(p):
+        with np.errstate(all="ignore"):
+            v = float(fun(*p))
+        if not np.isfinite(v):
+            raise _not_finite(what, v, names, p, over)
+        return -abs(v)
+
     for i in np.argsort(vals)[-5:]:
-        res = minimize(lambda p: -abs(float(fun(*p))), pts[i], method="L-BFGS-B",
-                       bounds=list(zip(lows, highs)))
+        res = minimize(objective, pts[i], method="L-BFGS-B", bounds=list(zip(lows, highs)))
         if res.success and np.isfinite(res.fun):
             best = max(best, -float(res.fun))
-    return FMax(best, "region" if op_dev_box else "operating point")
+    return FMax(best, over)

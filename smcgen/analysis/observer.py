@@ -30,18 +30,70 @@ class ObserverGains:
     C_r: np.ndarray
 
 
-def _ackermann_output(A: np.ndarray, C: np.ndarray, poles) -> np.ndarray:
-    """L with eig(A − L C) = poles, C a row (observer form of Ackermann's formula)."""
+def _unobservable(O: np.ndarray, names) -> list:
+    """The states with a component in the null space of ``O`` (those it cannot see)."""
+    _, sv, vt = np.linalg.svd(O)
+    tol = max(O.shape) * np.finfo(float).eps * (sv[0] if sv.size else 0.0)
+    rank = int(np.sum(sv > tol))
+    null = vt[rank:]
+    if null.size == 0:
+        return list(names)
+    weight = np.max(np.abs(null), axis=0)
+    return [nm for nm, w in zip(names, weight) if w > 1e-8] or list(names)
+
+
+def _ackermann_output(A: np.ndarray, C: np.ndarray, poles, names=None,
+                      measured: str = "the measured state") -> np.ndarray:
+    """L with eig(A − L C) = poles, C a row (observer form of Ackermann's formula).
+
+    ``names`` (the unmeasured states) and ``measured`` only word the errors.
+
+    Examples
+    --------
+    Two decoupled states, the measured one seeing only the first:
+
+    >>> _ackermann_output(np.diag([-2.0, -3.0]), np.array([1.0, 0.0]), [-4, -4],
+    ...                   ["x2", "x3"], "x1")
+    Traceback (most recent call last):
+    ...
+    smcgen.errors.AnalysisError: the states x3 are not observable from x1 (the observability \
+matrix of the linearization is singular); measure another state or remove the observer
+    """
     n = A.shape[0]
-    O = np.vstack([C @ np.linalg.matrix_power(A, k) for k in range(n)])
+    names = list(names) if names is not None else [f"#{i + 1}" for i in range(n)]
+    with np.errstate(all="ignore"):
+        O = np.vstack([C @ np.linalg.matrix_power(A, k) for k in range(n)])
+    if not np.all(np.isfinite(O)):
+        raise AnalysisError(
+            f"the observer gains of {', '.join(names)} from {measured} cannot be computed: the "
+            "observability matrix of the linearization overflows double precision (Jacobian "
+            f"entries up to {np.max(np.abs(np.concatenate([A.ravel(), C.ravel()]))):.3g}); "
+            "rescale the states (other units) or remove the observer")
+
+    def unobservable():
+        states = _unobservable(O, names)
+        return AnalysisError(
+            f"the states {', '.join(states)} are not observable from {measured} (the "
+            "observability matrix of the linearization is singular); measure another state "
+            "or remove the observer")
+
     if np.linalg.matrix_rank(O) < n:
-        raise AnalysisError("the unmeasured states are not observable from the measured one "
-                            "at the operating point; measure another state")
+        raise unobservable()
     coeffs = np.real(np.poly(poles))
-    pA = sum(c * np.linalg.matrix_power(A, n - k) for k, c in enumerate(coeffs))
     e_last = np.zeros(n)
     e_last[-1] = 1.0
-    return pA @ np.linalg.solve(O, e_last)
+    with np.errstate(all="ignore"):
+        pA = sum(c * np.linalg.matrix_power(A, n - k) for k, c in enumerate(coeffs))
+        try:
+            L = pA @ np.linalg.solve(O, e_last)
+        except np.linalg.LinAlgError:
+            raise unobservable() from None
+    if not np.all(np.isfinite(L)):
+        raise AnalysisError(
+            f"the observer gains of {', '.join(names)} from {measured} are not finite (the "
+            "observability matrix of the linearization is nearly singular or badly scaled); "
+            "measure another state, rescale the states or remove the observer")
+    return L
 
 
 def observer_gains(states, f, x, measured: str, poles, switching_gain: float) -> ObserverGains:
@@ -71,7 +123,8 @@ def observer_gains(states, f, x, measured: str, poles, switching_gain: float) ->
     Jn = np.array(J.tolist(), dtype=float)
     A_r = Jn[np.ix_(rest, rest)]
     C_r = Jn[m, rest]
-    L = _ackermann_output(A_r, C_r, list(poles)) if rest else np.zeros(0)
+    L = (_ackermann_output(A_r, C_r, list(poles), [states[i] for i in rest], measured)
+         if rest else np.zeros(0))
     gains = {states[m]: float(switching_gain)}
     for i, idx in enumerate(rest):
         gains[states[idx]] = float(switching_gain * L[i])

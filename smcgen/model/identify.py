@@ -29,6 +29,9 @@ __all__ = ["Identified", "identify", "step_from_data", "step_from_tf", "KINDS", 
 
 KINDS = ("fopdt", "sopdt", "sopdt_zero")
 _DELAY_GRID = 41
+# durations and responses per unit step fitted as given; others are rescaled to 1 first
+_TIME_RANGE = (1e-2, 1e4)
+_GAIN_RANGE = (1e-3, 1e3)
 
 
 @dataclass(frozen=True)
@@ -153,14 +156,63 @@ def _guess(t, y):
     return K, tau, theta
 
 
+def _to_time_unit(kind: str, q: dict, scale: float, gain: float) -> dict:
+    """Parameters fitted on the time t / ``scale`` and the response y / ``gain`` back in
+    the data's units."""
+    p = dict(q)
+    p["theta"] = q["theta"] * scale
+    if kind in ("fopdt", "sopdt"):
+        p["tau"] = q["tau"] * scale
+        p["K"] = q["K"] * gain
+    else:       # (−b2 s' + b1)/(s'² + a2 s' + a1) with s' = scale·s, normalised to s²
+        p["b2"], p["a2"] = gain * q["b2"] / scale, q["a2"] / scale
+        p["b1"], p["a1"] = gain * q["b1"] / scale ** 2, q["a1"] / scale ** 2
+    return p
+
+
 def identify(kind: str, t, y, source: str = "data", theta_max: float | None = None) -> Identified:
-    """Fit a ``kind`` model to a unit-step response (see module docstring)."""
+    """Fit a ``kind`` model to a unit-step response (see module docstring).
+
+    The starting guess is relative to the test duration, the bounds of the fit are fixed
+    (τ, a2 >= 1e-6, a1 >= 1e-9). For a test outside about 1e-2 .. 1e4 time units, or a
+    response per unit step outside 1e-3 .. 1e3, the fit runs on the time divided by the
+    duration and the response divided by its peak, so that the bounds are relative to the
+    data (a test of 1e-9 or of 1e9 time units is fitted like one of 1); inside those
+    ranges it runs on the data as given.
+
+    Examples
+    --------
+    A first-order lag of time constant 1e5 with a delay of 2e4:
+
+    >>> t = np.linspace(0.0, 1e6, 2001)
+    >>> y = np.where(t >= 2e4, 3.0 * (1 - np.exp(-(t - 2e4) / 1e5)), 0.0)
+    >>> res = identify("fopdt", t, y)
+    >>> [round(res.params[k] / v, 3) for k, v in (("K", 3.0), ("tau", 1e5), ("theta", 2e4))]
+    [1.0, 1.0, 1.0]
+    """
     if kind not in KINDS:
         raise ModelError(f"unknown model kind '{kind}'; use one of {', '.join(KINDS)}", None,
                          source)
     t, y = np.asarray(t, float), np.asarray(y, float)
-    K0, tau0, th0 = _guess(t, y)
-    theta_max = float(theta_max if theta_max is not None else 0.5 * t[-1])
+    if t.ndim != 1 or t.shape != y.shape or len(t) < 3:
+        raise ModelError(f"identification needs at least 3 samples of the response after the "
+                         f"step, got {len(t)}; give a longer step test", None, source)
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(y))):
+        raise ModelError("the step response has a non-finite time or value; give finite data",
+                         None, source)
+    scale = float(t[-1] - t[0])
+    if not scale > 0 or not np.all(np.diff(t) >= 0):
+        raise ModelError("the times after the step do not increase (the test covers no time); "
+                         "give a step test with increasing t", None, source)
+    if _TIME_RANGE[0] <= scale <= _TIME_RANGE[1]:
+        scale = 1.0
+    ts = t / scale
+    gain = float(np.max(np.abs(y)))
+    if gain == 0 or _GAIN_RANGE[0] <= gain <= _GAIN_RANGE[1]:
+        gain = 1.0
+    ys = y / gain
+    K0, tau0, th0 = _guess(ts, ys)
+    theta_max = float(theta_max if theta_max is not None else 0.5 * t[-1]) / scale
     names = {"fopdt": ["K", "tau"], "sopdt": ["K", "tau", "zeta"],
              "sopdt_zero": ["b2", "b1", "a2", "a1"]}[kind]
     if kind == "fopdt":
@@ -171,23 +223,41 @@ def identify(kind: str, t, y, source: str = "data", theta_max: float | None = No
         a1 = 4.0 / tau0 ** 2
         x0 = [0.0, K0 * a1, 4.0 / tau0, a1]
         lo, hi = [-np.inf, -np.inf, 1e-6, 1e-9], [np.inf, np.inf, np.inf, np.inf]
+    # a safety net: with the rescaling above the guess is inside the bounds already
+    x0 = [float(v) for v in np.clip(x0, lo, hi)]
 
     def resid(q, theta):
         p = dict(zip(names, q))
         p["theta"] = theta
-        return _model_step(kind, p, t) - y
+        return _model_step(kind, p, ts) - ys
+
+    def cannot(why: str) -> ModelError:
+        return ModelError(f"the {kind.upper()} fit failed ({why}); the data may not be a step "
+                          "response this model can describe: check the data, or try another "
+                          "--model", None, source)
 
     best = None
-    for theta in np.linspace(0.0, theta_max, _DELAY_GRID):
-        r = optimize.least_squares(resid, x0, bounds=(lo, hi), args=(theta,), max_nfev=400)
-        if best is None or r.cost < best[0]:
-            best = (r.cost, list(r.x), float(theta))
-    _, q, theta = best
-    r = optimize.least_squares(lambda z: resid(z[:-1], z[-1]), q + [theta],
-                               bounds=(lo + [0.0], hi + [theta_max]), max_nfev=2000)
-    p = dict(zip(names, (float(v) for v in r.x[:-1])))
-    p["theta"] = float(r.x[-1])
-    fit = _model_step(kind, p, t)
+    with np.errstate(all="ignore"):
+        for theta in np.linspace(0.0, theta_max, _DELAY_GRID):
+            try:
+                r = optimize.least_squares(resid, x0, bounds=(lo, hi), args=(theta,),
+                                           max_nfev=400)
+            except ValueError as exc:       # residuals not finite at the guess
+                raise cannot(str(exc)) from None
+            if best is None or r.cost < best[0]:
+                best = (r.cost, list(r.x), float(theta))
+        _, q, theta = best
+        try:
+            r = optimize.least_squares(lambda z: resid(z[:-1], z[-1]), q + [theta],
+                                       bounds=(lo + [0.0], hi + [theta_max]), max_nfev=2000)
+        except ValueError as exc:
+            raise cannot(str(exc)) from None
+        p = dict(zip(names, (float(v) for v in r.x[:-1])))
+        p["theta"] = float(r.x[-1])
+        p = _to_time_unit(kind, p, scale, gain)
+        fit = _model_step(kind, p, t)
+    if not (all(math.isfinite(v) for v in p.values()) and np.all(np.isfinite(fit))):
+        raise cannot("the fitted parameters or response are not finite")
     if kind == "fopdt":
         p = {"K": p["K"], "tau": p["tau"], "theta": p["theta"]}
     elif kind == "sopdt":
