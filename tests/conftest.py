@@ -1,4 +1,14 @@
-"""Shared fixtures: shipped models and their analyses (computed once per session)."""
+"""Shared fixtures: shipped models and their analyses (computed once per session).
+
+The tests are grouped by the pipeline stage they exercise (docs/architecture.md), so that
+a failure names one stage: ``model/``, ``analysis/``, ``synthesis/``, ``codegen/``
+(including the generated C's safety and ``generated/``), ``runtime/``, ``sim/``,
+``scenario/`` (scenario runs, Monte Carlo, report files), ``cli/``; ``architecture/``
+holds the layering, the scheme registry and the doctests, and ``e2e/`` the thesis claims
+and full reproductions, run alone with ``pytest tests/e2e``. Test data stay here:
+``corpus/`` (invalid and fuzz-found model files) and ``models/`` (test-only models).
+Test module basenames are unique across the folders (there are no ``__init__.py``).
+"""
 from __future__ import annotations
 
 import functools
@@ -8,7 +18,10 @@ import pytest
 
 import smcgen
 
-ROOT = Path(__file__).resolve().parent.parent
+#: tests/ itself (its corpus/ and models/ folders); test modules live in one folder per
+#: stage below it and take every path from these constants, never from their own __file__.
+TESTS = Path(__file__).resolve().parent
+ROOT = TESTS.parent
 MODELS = ROOT / "models"
 SHIPPED = sorted(p.stem for p in MODELS.glob("*.yaml"))
 NONLINEAR = [m for m in SHIPPED if m.startswith("ch") or m == "ex2_4_vdv_isothermal"]

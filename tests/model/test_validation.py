@@ -8,18 +8,18 @@ expected message, never with an internal error (exit 1) or a traceback.
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import pytest
+from conftest import ROOT, TESTS
 
 from smcgen.cli import main
 from smcgen.errors import ModelError
 from smcgen.model.loader import load_model, load_model_text
 from smcgen.model.schema import MAX_DISTURBANCES, number_problem
 
-CORPUS = Path(__file__).parent / "corpus" / "invalid"
+CORPUS = TESTS / "corpus" / "invalid"
 FILES = sorted(CORPUS.glob("*.yaml"))
-MODELS = sorted((Path(__file__).parent.parent / "models").glob("*.yaml"))
+MODELS = sorted((ROOT / "models").glob("*.yaml"))
 
 
 def test_corpus_covers_the_issue():
@@ -106,7 +106,7 @@ def test_disturbance_limit_matches_the_compiled_runner():
 def test_montecarlo_refuses_a_default_spread_of_100_percent(tmp_path, capsys):
     # a transfer function's default spread is its controller.delta: at 1 a draw would have a
     # zero gain (and the integrator's rate margin divided by zero)
-    src = (Path(__file__).parent.parent / "models" / "ex2_1_fopdt.yaml").read_text()
+    src = (ROOT / "models" / "ex2_1_fopdt.yaml").read_text()
     path = tmp_path / "wide.yaml"
     path.write_text(src.replace("delta: 0.25 ", "delta: 1.0 "))
     rc = main(["montecarlo", str(path), "--samples", "2", "--no-progress",
@@ -124,7 +124,7 @@ def test_montecarlo_refuses_a_default_spread_of_100_percent(tmp_path, capsys):
 def test_a_process_far_stiffer_than_its_sample_time_is_refused(command, tmp_path, capsys):
     # tau = 1e-200 needs ~1e203 plant RK4 steps: refused before anything is built, instead
     # of a simulation that never ends
-    src = (Path(__file__).parent.parent / "models" / "ex2_1_fopdt.yaml").read_text()
+    src = (ROOT / "models" / "ex2_1_fopdt.yaml").read_text()
     path = tmp_path / "stiff.yaml"
     path.write_text(src.replace("tau: 4.0,", "tau: 1e-200,"))
     extra = ["--samples", "2", "--no-progress"] if command == "montecarlo" else []
@@ -141,7 +141,7 @@ def test_a_diverging_loop_is_reported_with_null_metrics(tmp_path, capsys):
     # K = 1e200 is a finite, valid gain; e² overflows a double. The report says so instead
     # of failing to write JSON (exit 1)
     import json
-    src = (Path(__file__).parent.parent / "models" / "ex2_1_fopdt.yaml").read_text()
+    src = (ROOT / "models" / "ex2_1_fopdt.yaml").read_text()
     path = tmp_path / "huge_gain.yaml"
     path.write_text(src.replace("K: 1.0,", "K: 1e200,"))
     rc = main(["simulate", str(path), "--scenario", "nominal", "--controller", "reference",
@@ -196,7 +196,7 @@ def test_pidsmc_on_a_non_minimum_phase_output_is_a_clear_error(tmp_path, capsys)
     """The PIDSMC baseline needs a normal form; on ch. 4 (non-minimum phase) it is a
     SynthesisError (exit 2) naming the baseline, not an AttributeError (exit 1)."""
     from smcgen.cli import main
-    text = (Path(__file__).parent.parent / "models" / "ch4_vdv_nonisothermal.yaml").read_text()
+    text = (ROOT / "models" / "ch4_vdv_nonisothermal.yaml").read_text()
     assert "  nominal:\n" in text
     path = tmp_path / "ch4.yaml"
     path.write_text(text.replace("  nominal:\n", "  nominal:\n    compare: [pidsmc]\n", 1))

@@ -23,11 +23,11 @@ from __future__ import annotations
 import json
 import math
 import time
-from pathlib import Path
 
 import pytest
 import sympy as sp
 import yaml
+from conftest import MODELS, TESTS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -37,10 +37,8 @@ from smcgen.model.expr import FUNCTIONS, ExprError, parse_expr
 from smcgen.model.loader import load_model_text
 from smcgen.pipeline import analyze
 
-ROOT = Path(__file__).resolve().parent.parent
-CORPUS = Path(__file__).parent / "corpus" / "fuzz"
-SEEDS = sorted((ROOT / "models").glob("*.yaml")) + [Path(__file__).parent / "models"
-                                                     / "guard_test.yaml"]
+CORPUS = TESTS / "corpus" / "fuzz"
+SEEDS = sorted(MODELS.glob("*.yaml")) + [TESTS / "models" / "guard_test.yaml"]
 SEED_TEXTS = {p.stem: p.read_text() for p in SEEDS}
 SEED_TEXTS["tank"] = """smcgen: 1
 name: tank

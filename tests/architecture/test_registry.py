@@ -6,10 +6,10 @@ import importlib
 import re
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 import sympy as sp
+from conftest import ROOT
 
 from smcgen.errors import SynthesisError
 from smcgen.ir import ExprFunction, ProcessKind, RK4Function
@@ -22,7 +22,6 @@ from smcgen.settings import (
     SeomSettings,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
 TEMPLATES = ROOT / "smcgen" / "codegen" / "templates"
 
 

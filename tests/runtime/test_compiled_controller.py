@@ -6,11 +6,10 @@ import math
 import random
 import shutil
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import MODELS
+from conftest import MODELS, TESTS
 
 from smcgen.pipeline import compile as compile_model
 from smcgen.pipeline import generate, load_model, synthesize
@@ -24,8 +23,7 @@ from smcgen.runtime.reference import (
 )
 from smcgen.schemes import Status
 
-HERE = Path(__file__).parent
-GUARD_MODEL = HERE / "models" / "guard_test.yaml"
+GUARD_MODEL = TESTS / "models" / "guard_test.yaml"
 
 
 @pytest.fixture(scope="module")

@@ -24,8 +24,9 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import ROOT as REPO
 
-ROOT = Path(__file__).resolve().parents[1] / "smcgen"
+ROOT = REPO / "smcgen"
 
 #: Layers, low to high: a module imports only modules of its own layer or lower (the
 #: longest matching prefix names a module's layer). Kept equal to docs/architecture.md.

@@ -5,10 +5,10 @@ from __future__ import annotations
 import json
 import re
 import time
-from pathlib import Path
 
 import pytest
 import sympy as sp
+from conftest import MODELS, ROOT
 
 from smcgen import budgets
 from smcgen.analysis.lie import lie_derivative
@@ -26,8 +26,7 @@ from smcgen.symbolic import (
     vanishes,
 )
 
-ROOT = Path(__file__).resolve().parent.parent
-SHIPPED = sorted((ROOT / "models").glob("*.yaml"))
+SHIPPED = sorted(MODELS.glob("*.yaml"))
 BUDGET_NAMES = [n for n in budgets.__all__ if n.isupper()]
 
 HEAD = "smcgen: 1\nname: m\nstates: {x: 2.0}\ninput: {u: 0}\noutput: x\n"
