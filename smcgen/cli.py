@@ -28,7 +28,7 @@ def _parser() -> argparse.ArgumentParser:
                                        "zero dynamics, minimum phase, zero polynomials")
     a.add_argument("model", help="model file (YAML, see docs/model-format.md)")
     a.add_argument("--json", action="store_true",
-                   help="print the analysis as JSON (model-format.md §6)")
+                   help="print the analysis as JSON (docs/model-format.md §6)")
     a.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show tracebacks on errors")
     c = sub.add_parser("compile", help="synthesize the controller, generate C, build and load it")
@@ -46,7 +46,7 @@ def _parser() -> argparse.ArgumentParser:
                         "compiled: the generated step from the Python plant loop; "
                         "reference: the Python reference step")
     s.add_argument("--json", action="store_true",
-                   help="print the metrics as JSON (model-format.md §8)")
+                   help="print the metrics as JSON (docs/model-format.md §8)")
     s.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show tracebacks on errors")
     i = sub.add_parser("identify", help="fit a FOPDT/SOPDT model to step-response data")
@@ -54,7 +54,7 @@ def _parser() -> argparse.ArgumentParser:
                                 "transfer_function")
     i.add_argument("--model", choices=["fopdt", "sopdt", "sopdt_zero"], default="sopdt",
                    help="model structure (default: sopdt)")
-    i.add_argument("--json", action="store_true", help="print model-format §7 JSON")
+    i.add_argument("--json", action="store_true", help="print docs/model-format.md §7 JSON")
     i.add_argument("--out", help="write a model file with the fit and a controller section")
     i.add_argument("--plot", help="write a PNG of data and fit")
     i.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
@@ -73,7 +73,7 @@ def _parser() -> argparse.ArgumentParser:
                    "U(1-F, 1+F) (default 0; transfer functions: the controller's delta)")
     m.add_argument("--hold-operating-point", action="store_true", default=None,
                    help="parameter changes keep the operating point an equilibrium "
-                        "(the thesis's reading, model-format.md §4)")
+                        "(the thesis's reading, docs/model-format.md §4)")
     m.add_argument("--compare", action="store_true",
                    help="also run the scenario's baselines (its compare: list) on the same "
                         "draws, side by side (Python plant loop: slower)")
@@ -141,7 +141,7 @@ def _montecarlo(args) -> int:
     model = load_model(args.model)
     if not model.scenarios:
         raise ModelError("the model has no scenarios; Monte Carlo draws plants around one "
-                         "(model-format.md §4)", None, model.source)
+                         "(docs/model-format.md §4)", None, model.source)
     spec = MonteCarloSpec(samples=args.samples, seed=args.seed, spread=args.spread,
                           delay_spread=args.delay_spread,
                           hold_operating_point=args.hold_operating_point,
@@ -302,7 +302,7 @@ def _simulate(args) -> int:
     model = load_model(args.model)
     if not model.scenarios:
         raise ModelError("the model has no scenarios to simulate; add a 'scenarios:' section "
-                         "(model-format.md §4)", None, model.source)
+                         "(docs/model-format.md §4)", None, model.source)
     out = _folder(args.out, Path("reports") / model.name)
     results = simulate(model, args.scenario, out / "build", args.controller)
     ss = model.state_space

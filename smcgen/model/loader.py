@@ -171,7 +171,7 @@ def _state_space(ctx: Context, data: dict, params: dict, psyms: dict, uncertain:
     for key in ("input", "output", "dynamics"):
         if key not in data:
             raise ctx.error((), f"missing required key '{key}' for a state-space process; "
-                                "add it (model-format.md §1)")
+                                "add it (docs/model-format.md §1)")
     (uname,) = list(data["input"])
     cnames = {**psyms}
     for n, p in uncertain.items():

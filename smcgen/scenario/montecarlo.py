@@ -121,7 +121,7 @@ def default_scenario(model) -> str:
     closed = [n for n, sc in model.scenarios.items() if not sc.get("open_loop")]
     if not closed:
         raise ModelError("the model has no closed-loop scenario to draw around; add one "
-                         "(model-format.md §4)", None, model.source)
+                         "(docs/model-format.md §4)", None, model.source)
     return "nominal" if "nominal" in closed else closed[0]
 
 
@@ -160,7 +160,7 @@ class _Plan:
         overrides = sc.get("controller") or None
         if model.controller is None:
             raise SynthesisError("the model has no controller section to test; add "
-                                 "'controller:' (model-format.md §3)")
+                                 "'controller:' (docs/model-format.md §3)")
         self.kind = ("matrix" if tf_model and len(model.transfer) > 1 else
                      "tf" if tf_model else "state")
         getattr(self, f"_setup_{self.kind}")()     # errors here come before any build
@@ -393,7 +393,7 @@ class _Plan:
         self.baselines = {}
         if not names:
             raise ModelError(f"scenario '{self.name}' has no 'compare:' list; add the "
-                             "baselines to run beside the controller (model-format.md §4)",
+                             "baselines to run beside the controller (docs/model-format.md §4)",
                              None, self.model.source)
         if self.kind == "matrix":
             from smcgen.synthesis.baselines import make_matrix_baseline

@@ -1,6 +1,6 @@
 """Chapter 3 CSTR in closed loop with the compiled controller: the thesis claims as metrics.
 
-An independent prototype (SPEC, Conventions) settles the nominal, disturbance,
+An independent prototype (docs/method.md, Conventions) settles the nominal, disturbance,
 held-parameter and delay-error cases, fails without the predictor, and leaves an
 offset of ~0.02 after a physical ±25 % change of Da, φ, B with β = 0.05.
 """
@@ -71,7 +71,7 @@ def test_without_predictor_fails(runs):
 def test_physical_parameter_change_leaves_boundary_layer_offset(runs, name):
     res, met, _ = runs[name]
     off = abs(met["final_error"])
-    assert 0.01 < off < 0.03                         # ~0.02 expected (SPEC)
+    assert 0.01 < off < 0.03                         # ~0.02 expected (docs/method.md)
     tail = res.y[res.t > 50]
     assert np.ptp(tail) < 1e-3                       # a steady offset, not an oscillation
     fixed, fmet, settings = runs[name + "_beta001"]

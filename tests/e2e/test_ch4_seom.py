@@ -1,7 +1,7 @@
 """Chapter 4: ε-redesign, SEOM, sliding observer and the Van de Vusse closed loop.
 
 Claims checked on metrics, with the figures an independent prototype measured
-(SPEC, Conventions) in the comments.
+(docs/method.md, Conventions) in the comments.
 """
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Chapter 5 smc_nfc: the law against the thesis's printed expressions, the learning rules
 against finite differences, the generated C against the Python reference, faults, and
-the closed-loop claims of SPEC §3.5 / Conventions."""
+the closed-loop claims of docs/method.md / Conventions."""
 from __future__ import annotations
 
 import copy
@@ -195,7 +195,7 @@ def test_runner_equals_python_loop_with_reference(ch5, runs, tmp_path):
 
 
 def test_settles_in_about_0_8_and_smoothly(runs):
-    """SPEC: settles ~0.8 time units; the blend TV(u) ≈ 16 vs SMC alone ≈ 68 000."""
+    """docs/method.md: settles ~0.8 time units; the blend TV(u) ≈ 16 vs SMC alone ≈ 68 000."""
     met = runs["nominal"][1]
     assert 0.6 < met["settling_time"] < 1.0
     assert abs(met["final_error"]) < 1e-4
@@ -209,7 +209,7 @@ def test_settles_in_about_0_8_and_smoothly(runs):
 
 def test_boundary_layer_and_nfc_alone(runs):
     """Fig 5.5: ψ = 15 and the NFC alone are slower than ψ = 3; ψ = 0.1 does not chatter
-    at T_s = 0.001 (SPEC: only from T_s ≥ 0.004)."""
+    at T_s = 0.001 (docs/method.md: only from T_s ≥ 0.004)."""
     t3 = runs["nominal"][1]["settling_time"]
     assert runs["psi_15"][1]["settling_time"] > 1.2 * t3
     assert runs["nfc_only"][1]["settling_time"] > 2.5 * t3
@@ -224,7 +224,7 @@ def test_observer_poles_minus_2_estimate_slower(runs):
 
 
 def test_disturbances_leave_a_small_offset(runs):
-    """SPEC: under the Fig 5.7 disturbances a steady 4e−3 offset remains."""
+    """docs/method.md: under the Fig 5.7 disturbances a steady 4e−3 offset remains."""
     res, met, _ = runs["disturbances"]
     assert met["final_error"] == pytest.approx(4e-3, abs=1e-3)
     late = res.t > 8
@@ -233,7 +233,7 @@ def test_disturbances_leave_a_small_offset(runs):
 
 def test_measurement_offset_and_noise(runs):
     """Fig 5.8: the loop regulates the offset measurement (true output −offset) and,
-    fed the observer's estimate, passes the σ = 0.003 noise as std(u) ≈ 0.8 (SPEC)."""
+    fed the observer's estimate, passes the σ = 0.003 noise as std(u) ≈ 0.8 (docs/method.md)."""
     res, met, _ = runs["measurement_offset_noise"]
     assert met["final_error"] == pytest.approx(-0.1, abs=0.01)
     sel = (res.t > 1.0) & (res.t < 2.5)
@@ -241,7 +241,7 @@ def test_measurement_offset_and_noise(runs):
 
 
 def test_learning_is_negligible_with_the_thesis_settings(law, ch5):
-    """SPEC Conventions: with the thesis's settings ∂δ/∂u* stays tiny (the MNN output
+    """docs/method.md Conventions: with the thesis's settings ∂δ/∂u* stays tiny (the MNN output
     shape collapses) and the NFC runs on its Table 5.1 rule base."""
     from smcgen.scenario.plant import plant_for_scenario
     from smcgen.scenario.run import fastest_rate
@@ -296,7 +296,7 @@ def test_against_pidsmc(ch5, tmp_path):
 
 
 def test_small_boundary_layer_chatters_only_at_coarse_sampling(ch5, tmp_path):
-    """SPEC Conventions: ψ = 0.1 chatters only for T_s ≥ 0.004; ψ = 3 does not."""
+    """docs/method.md Conventions: ψ = 0.1 chatters only for T_s ≥ 0.004; ψ = 3 does not."""
     from dataclasses import replace
     from types import MappingProxyType
     tv = {}

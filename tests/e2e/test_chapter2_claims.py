@@ -163,7 +163,7 @@ def test_proposed_smc_is_smoother_than_roh_oh(runs, case):
 
 def test_forward_decoupler_leaves_the_17_percent_offset(wood_berry):
     # K D = diag(6.37, 9.65) instead of the 12.8, 19.4 the loops were designed on; with
-    # c1 = 0 (no integral action) y1 keeps a 17 % offset (SPEC §3.2)
+    # c1 = 0 (no integral action) y1 keeps a 17 % offset (docs/method.md)
     _, fwd, settings = wood_berry["forward_decoupler"]
     assert settings["decoupler"] == "forward"
     assert fwd["per_loop"][0]["final_error"] == pytest.approx(-0.17, abs=0.02)

@@ -1,6 +1,6 @@
-"""Every value of SPEC.md for the model and analysis stages, reproduced through the pipeline.
+"""Every value of docs/method.md for the model and analysis stages, reproduced through the pipeline.
 
-Tolerances follow the printed digits and SPEC "Conventions": the ch. 4 poles
+Tolerances follow the printed digits and docs/method.md "Conventions": the ch. 4 poles
 agree with a recomputation only to ~1e-3 relative, zeros, P̃, Q̃ and ε to ~1e-4.
 """
 from __future__ import annotations
@@ -57,11 +57,11 @@ class TestChapter4VanDeVusse:
 
     def test_singular_time(self):
         se = self.an.seom
-        # L_g h(0) = -x2d = -0.9 (4.48); L_g h_e(0) = +0.9 (SPEC, Conventions)
+        # L_g h(0) = -x2d = -0.9 (4.48); L_g h_e(0) = +0.9 (docs/method.md, Conventions)
         assert se.lgh == pytest.approx(-0.9, rel=1e-12)
         assert se.lghe == pytest.approx(0.9, rel=1e-4)
         assert se.singular_time == pytest.approx(math.log(2) / 0.3, rel=1e-4)
-        # "the b̂_min margin is gone by ~1.4 h" (SPEC, Conventions)
+        # "the b̂_min margin is gone by ~1.4 h" (docs/method.md, Conventions)
         assert 1.2 < se.margin_lost_time < 1.5
 
     def test_matching_and_relative_degrees(self):
@@ -71,7 +71,7 @@ class TestChapter4VanDeVusse:
         assert self.an.matching == "generalized"
 
     def test_printed_point_is_near_equilibrium(self):
-        # SPEC: an equilibrium to ~1e-5 relative
+        # docs/method.md: an equilibrium to ~1e-5 relative
         assert max(self.an.model.state_space.residual_relative) < 1e-5
 
 
@@ -113,7 +113,7 @@ class TestChapter5CSTR:
         assert st["x1"] == pytest.approx(x1, rel=1e-10)
         assert st["x2"] == pytest.approx(x2, rel=1e-10)
         assert st["x3"] == pytest.approx(x3, rel=1e-10)
-        # the printed values (0.3467, 0.8796, and x3d = 0.77369, SPEC Conventions)
+        # the printed values (0.3467, 0.8796, and x3d = 0.77369, docs/method.md Conventions)
         assert round(x1, 4) == 0.3467 and round(x2, 4) == 0.8796 and round(x3, 5) == 0.77369
 
     def test_zero_dynamics_minus_4(self):

@@ -25,7 +25,7 @@ def test_example_2_3_sopdt_fit():
     assert p["tau"] == pytest.approx(tau_t, rel=0.06)
     assert p["zeta"] == pytest.approx(zeta_t, rel=0.06)
     assert p["theta"] == pytest.approx(3.3, rel=0.06)
-    # SPEC: static gain 1 and a2/a1 + θ ≈ 7, the true mean residence time (5 lags + 2)
+    # docs/method.md: static gain 1 and a2/a1 + θ ≈ 7, the true mean residence time (5 lags + 2)
     assert 2 * p["zeta"] * p["tau"] + p["theta"] == pytest.approx(7.0, rel=0.03)
 
 

@@ -1,5 +1,5 @@
 # A small process whose input gain a(x) = 1 + x1 vanishes at x1 = -1: used to test the
-# division guard of the generated step (SPEC, embedding contract), and measured faults.
+# division guard of the generated step (docs/c-contract.md), and measured faults.
 smcgen: 1
 name: guard_test
 title: Test process with a state-dependent input gain

@@ -94,13 +94,13 @@ def test_chapter3_design_covers_its_uncertain_range(ch3, build):
 
 
 def test_without_predictor_no_draw_settles(ch3, build):
-    # SPEC Conventions: the chapter 3 loop fails without the predictor
+    # docs/method.md Conventions: the chapter 3 loop fails without the predictor
     mc = run_montecarlo(ch3, "without_predictor", MonteCarloSpec(samples=8, seed=0), build)
     assert not mc.settled.any()
 
 
 def test_physical_spread_with_held_operating_point_settles(ch3, build):
-    # the held reading of a ±25 % change of Da, φ, B settles (SPEC, Fig 3.4)
+    # the held reading of a ±25 % change of Da, φ, B settles (docs/method.md, Fig 3.4)
     mc = run_montecarlo(ch3, "nominal", MonteCarloSpec(samples=20, seed=3, spread=0.25,
                                                        hold_operating_point=True), build)
     assert mc.settled.all()
@@ -198,7 +198,7 @@ def test_spec_validation():
 
 @pytest.mark.slow
 def test_ten_thousand_draws_of_the_chapter3_design(ch3, build):
-    """SPEC workflow `smcgen montecarlo ... --samples 10000` on the ch. 3 design."""
+    """The `smcgen montecarlo ... --samples 10000` on the ch. 3 design."""
     mc = run_montecarlo(ch3, "nominal", MonteCarloSpec(samples=10_000, seed=0), build)
     assert mc.settled.all()
     lo, _ = mc.summary["settled_fraction_ci95"]

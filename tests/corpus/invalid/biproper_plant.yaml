@@ -15,7 +15,7 @@ controller:
   beta: 0.4
   delta: 0.25          # ±25 % parametric uncertainty (2.31)
   predictor: {delay: 8.0}
-scenarios:                   # setpoint step r = 0.5 (SPEC §3.6: the thesis gives none)
+scenarios:                   # setpoint step r = 0.5 (docs/method.md: the thesis gives none)
   nominal:
     title: nominal plant
     figure: "2.2"

@@ -2,7 +2,7 @@
 # Based on models/ex2_5_wood_berry.yaml with one change.
 # Example 2.5: Wood & Berry (1973) distillation column (2.46), minutes.
 # The thesis prints all four gains positive: the standard model with the sign of the
-# steam flow u2 reversed (SPEC §3.6). y1 = top, y2 = bottom composition.
+# steam flow u2 reversed (docs/method.md). y1 = top, y2 = bottom composition.
 smcgen: 1
 name: ex2_5_wood_berry
 title: Wood-Berry distillation column (thesis Example 2.5)

@@ -45,7 +45,7 @@ region:
 
 controller:                 # thesis §5.4
   scheme: smc_nfc
-  sample_time: 0.001        # the prototype's T_s (SPEC, Conventions): psi = 0.1 chatters from 0.004
+  sample_time: 0.001        # the prototype's T_s (docs/method.md, Conventions): psi = 0.1 chatters from 0.004
   sliding: {c: [100.0]}     # delta = 100 xi1 + xi2, c = [100, 1] (5.17)
   gamma: 50
   bounds: auto              # B, A from e_f in [0.04, 0.06], e_g = 0.3 (5.67)-(5.68)

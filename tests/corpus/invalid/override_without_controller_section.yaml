@@ -7,7 +7,7 @@ title: FOPDT process (thesis Example 2.1)
 time_unit: min
 transfer_function: {K: 1.0, tau: 4.0, theta: 8.0}
 input_limits: [-1, 1]
-scenarios:                   # setpoint step r = 0.5 (SPEC §3.6: the thesis gives none)
+scenarios:                   # setpoint step r = 0.5 (docs/method.md: the thesis gives none)
   nominal:
     title: nominal plant
     figure: "2.2"

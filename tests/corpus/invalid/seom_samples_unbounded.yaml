@@ -19,7 +19,7 @@ parameters:
   dH3: -41.85       # kJ/mol
   rho: 0.9342       # kg/L
   Cp: 3.01          # kJ/(kg K)
-  Qs: -451.509      # kJ/(L h); < 0 is cooling, enters as +Qs/(rho Cp) (SPEC, Conventions)
+  Qs: -451.509      # kJ/(L h); < 0 is cooling, enters as +Qs/(rho Cp) (docs/method.md, Conventions)
   CA0: 5.0          # mol/L, feed concentration of A
   T0: 403.15        # K, feed temperature
 
@@ -52,7 +52,7 @@ uncertainty:        # Δf = [-e_f x1, 0, 0], Δg = e_g [1, 1, 1]  (4.49)-(4.50)
   T: e_g*(um - um_op)
 
 delay: 0.01                      # h
-input_limits: [-19.5218, 19.5218]  # |u| <= u_d keeps F >= 0 (SPEC, Conventions)
+input_limits: [-19.5218, 19.5218]  # |u| <= u_d keeps F >= 0 (docs/method.md, Conventions)
 measured: [CA, CB, T]           # all three; the observer scenarios use only CB
 region:                          # operating region for the uncertainty bounds
   CA: [0.5, 2.0]
@@ -61,7 +61,7 @@ region:                          # operating region for the uncertainty bounds
 
 controller:                   # thesis §4.2
   scheme: seom_smc
-  sample_time: 1.0e-4         # h; 5e-4 already chatters, 1e-3 diverges (SPEC, Conventions)
+  sample_time: 1.0e-4         # h; 5e-4 already chatters, 1e-3 diverges (docs/method.md, Conventions)
   sliding: {c: [1.0]}
   beta: 0.01
   gain: {k0: 1.0, gamma: 1.0}

@@ -4,7 +4,7 @@
 # Dimensionless: x1 = conversion, x2 = temperature; the thesis writes the model in
 # deviations from (x1d, x2d); here it is written in absolute form, which smcgen
 # shifts itself, so that a parameter change in a scenario moves the equilibrium
-# physically (model-format.md §4).
+# physically (docs/model-format.md §4).
 smcgen: 1
 name: ch3_cstr
 title: Exothermic CSTR of Ray (thesis ch. 3)
@@ -20,7 +20,7 @@ uncertain:
   e_f: {nominal: 0.2, range: [0.1, 0.3]}   # unmodelled first-order side reaction (3.33)
   e_g: {nominal: 0.1, range: [0.1, 0.1]}   # measuring error in the input gain (3.34)
 
-states:           # the lowest of the three steady states at u = 0 (SPEC, Conventions)
+states:           # the lowest of the three steady states at u = 0 (docs/method.md, Conventions)
   x1: 0.144
   x2: 0.886
 input:
@@ -43,14 +43,14 @@ uncertainty:
   x2: -e_f*(x1 - x1_op) + e_g*u
 
 delay: 0.5
-input_limits: [-10, 10]     # the thesis gives none; about 7 is needed (SPEC, Conventions)
+input_limits: [-10, 10]     # the thesis gives none; about 7 is needed (docs/method.md, Conventions)
 region:
   x1: [0.0, 0.5]
   x2: [0.0, 1.5]
 
 controller:                 # thesis §3.2
   scheme: adaptive_smc
-  sample_time: 0.01         # T_s <= 0.025 needed for the delay-error cases (SPEC, Conventions)
+  sample_time: 0.01         # T_s <= 0.025 needed for the delay-error cases (docs/method.md, Conventions)
   sliding: {c: [1.0]}       # rho = 1: delta = x2 (c_rho = 1)
   beta: 0.05
   gain: {k0: 1.0, gamma: 1.0}
