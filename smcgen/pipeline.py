@@ -216,23 +216,32 @@ def compile(model, out_dir, overrides=None, compiler=None):
     ['ch3_cstr.c', 'ch3_cstr.h', 'ch3_cstr.manifest.json', 'ch3_cstr_casadi.inc', 'libch3_cstr...']
     """
     from smcgen.runtime import build, build_lock, cached_build, load
+    out = Path(out_dir)
     if isinstance(model, (str, Path)):
         path = Path(model)
         name = model_name(path)
-        if name is not None:
-            with build_lock(out_dir, name):
-                hit = cached_build(out_dir, name, model_hash_of_file(path, overrides))
+        if name is not None and out.is_dir():
+            with build_lock(out, name):
+                hit = cached_build(out, name, model_hash_of_file(path, overrides))
                 if hit is not None:
                     return load(hit)
         model = load_model(path)
+    key = model_hash(model, overrides)
+    if out.is_dir():
+        with build_lock(out, model.name):
+            hit = cached_build(out, model.name, key)
+            if hit is not None:
+                return load(hit)
+    # The symbolic stages run before anything is written: a model they refuse leaves no
+    # output folder behind (not even an empty one or a lock file).
+    gen = generate(synthesize(model, overrides))
     # one build of a model name into one folder at a time (two processes compiling files
     # with the same name would otherwise load each other's library)
-    with build_lock(out_dir, model.name):
-        hit = cached_build(out_dir, model.name, model_hash(model, overrides))
+    with build_lock(out, model.name):
+        hit = cached_build(out, model.name, key)      # built meanwhile by another process
         if hit is not None:
             return load(hit)
-        gen = generate(synthesize(model, overrides))
-        return load(build(gen, out_dir, compiler))
+        return load(build(gen, out, compiler))
 
 
 def regenerate(models_dir="models", generated_dir="generated", check=False) -> list:

@@ -54,7 +54,7 @@ const char *ex2_5_wood_berry_version(void) { return "smcgen 0.1.0 ex2_5_wood_ber
 
 int ex2_5_wood_berry_set_setpoint(ex2_5_wood_berry_state *s, int i, double r) {
     if (s == 0) return ex2_5_wood_berry_ERR_NULL;
-    if (i < 0 || i >= NL) return -2;
+    if (i < 0 || i >= NL) return ex2_5_wood_berry_ERR_INDEX;
     s->r[i] = r;
     return 0;
 }

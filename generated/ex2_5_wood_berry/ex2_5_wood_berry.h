@@ -13,8 +13,9 @@
  * y[] -- measured values in the model's absolute units, in this order:
  *   y[0] = output 1 (deviation units)
  *   y[1] = output 2 (deviation units)
- * u[] -- the manipulated input in absolute units:
- *   u[0] = u, limited to [-1000000000000.0, 1000000000000.0]
+ * u[] -- the manipulated inputs in absolute units (the pairing decides which loop drives which):
+ *   u[0] = input 1 of the process, limited to [-1000000000000.0, 1000000000000.0]
+ *   u[1] = input 2 of the process, limited to [-1000000000000.0, 1000000000000.0]
  *
  * Return value: ex2_5_wood_berry_ERR_NULL (< 0) for a NULL argument; otherwise the OR of
  *   ex2_5_wood_berry_STATUS_BAD_MEASUREMENT  y not finite, out of range, or the law not finite:
@@ -76,7 +77,8 @@ ex2_5_wood_berry_API const char *ex2_5_wood_berry_version(void);
 ex2_5_wood_berry_API int ex2_5_wood_berry_state_size(void);
 /* the library's own sizes: NAME_NY measured values in, NAME_NU commands out */
 ex2_5_wood_berry_API int ex2_5_wood_berry_dims(int *ny, int *nu);
-/* setpoint of output i (0-based), deviation units */
+/* setpoint of output i (0-based), deviation units; returns ex2_5_wood_berry_ERR_INDEX for i outside 0..ex2_5_wood_berry_NY-1 */
+#define ex2_5_wood_berry_ERR_INDEX (-2)
 ex2_5_wood_berry_API int ex2_5_wood_berry_set_setpoint(ex2_5_wood_berry_state *s, int i, double r);
 
 #ifdef __cplusplus

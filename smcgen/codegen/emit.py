@@ -105,6 +105,9 @@ def _base(law: ControllerLaw, name: str, lhash: str, note: str) -> dict:
         "TITLE": comment(law.settings.get("title", name), "title"),
         "TIME_UNIT": comment(law.settings.get("time_unit", "time units"), "time_unit"),
         "INPUT": law.input, "U_ABS_LO": c_float(uop + lo), "U_ABS_HI": c_float(uop + hi),
+        "U_DOC": (" * u[] -- the manipulated input in absolute units:\n"
+                  f" *   u[0] = {law.input}, limited to [{c_float(uop + lo)}, "
+                  f"{c_float(uop + hi)}]"),
         "Y_DOC": doc_lines(f"y[{j}] = {m} (operating value {law.operating_point[m]!r})"
                            for j, m in enumerate(law.measured)),
         "STATE_DOC": doc_lines(state_doc),

@@ -104,8 +104,15 @@ def emit_decentralized(law: ControllerLaw, base: Mapping, functions) -> dict:
     return {
         "Y_DOC": doc_lines([f"y[{i}] = output {i + 1} (deviation units)"
                          for i in range(int(law.int_constants["NY"]))]),
-        "EXTRA_API": ("\n/* setpoint of output i (0-based), deviation units */"
+        "EXTRA_API": ("\n/* setpoint of output i (0-based), deviation units; returns "
+                      f"{name}_ERR_INDEX for i outside 0..{name}_NY-1 */"
+                      f"\n#define {name}_ERR_INDEX (-2)"
                       f"\n{name}_API int {name}_set_setpoint({name}_state *s, int i, double r);"),
+        "U_DOC": doc_lines(f"u[{j}] = input {j + 1} of the process, limited to "
+                           f"[{c_float(law.constants['ULO'])}, {c_float(law.constants['UHI'])}]"
+                           for j in range(int(law.int_constants["NU"])))
+        .replace(" *   u[0]", " * u[] -- the manipulated inputs in absolute units (the pairing "
+                 "decides which loop drives which):\n *   u[0]", 1),
         "AA": c_list(a["AA"]), "BB": c_list(a["BB"]), "PHI": c_list(a["PHI"]),
         "GAM": c_list(a["GAM"]), "MDEC": c_list(a["MDEC"]),
         "DELAY": c_list(a["DELAY"], integer=True), "PAIR": c_list(a["PAIR"], integer=True),

@@ -410,3 +410,14 @@ def test_python_reference_holds_a_rejected_measurement_like_the_c(tmp_path):
         u_c, u_r = c.step(y), ref.step(y)
         assert u_r == pytest.approx(u_c, rel=1e-12, abs=1e-12)
         assert ref.status == c.status
+
+
+def test_a_refused_model_leaves_no_output_folder(tmp_path, capsys):
+    """Nothing is written half-way: a model that synthesis refuses (here a predictor delay
+    over the ring-buffer budget) creates no output folder, not even an empty one."""
+    text = (MODELS / "ch3_cstr.yaml").read_text()
+    path = tmp_path / "m.yaml"
+    path.write_text(text.replace("predictor: {delay: 0.5}", "predictor: {delay: 1000}", 1))
+    rc, err = _cli(["compile", str(path), "-o", str(tmp_path / "new" / "out")], capsys)
+    assert rc == 2, err
+    assert not (tmp_path / "new").exists()
