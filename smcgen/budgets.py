@@ -26,6 +26,10 @@ MAX_EXPONENT
     almost surely typos, and exact arithmetic on them is unbounded.
 MAX_CONSTANT
     Largest magnitude of a constant (sub-)expression: it must fit a double.
+MAX_EXPONENT_DENOMINATOR
+    Largest denominator q of an exact constant exponent p/q: a larger one (a float literal
+    such as ``x**(1/6.8e16)``) is used as a double, since SymPy would look for exact roots of
+    every numeric factor of the base with a root index of that size.
 MAX_ROOT_DIGITS
     Most digits of an exact rational number raised to a fractional power
     (SymPy looks for its exact roots by factoring it): ``(296 + 1e-285)**0.5``
@@ -115,6 +119,9 @@ MAX_NESTING = 50
 MAX_EXPONENT = 100
 MAX_CONSTANT = 1e300
 MAX_ROOT_DIGITS = 30
+#: Largest denominator of an exact fractional constant exponent; above it the exponent is
+#: used as a double (SymPy's exact roots of numeric factors are unbounded otherwise).
+MAX_EXPONENT_DENOMINATOR = 10_000
 MAX_EXPR_NODES = 4000
 MAX_MINMAX_NODES = 400
 MAX_EXPR_DEPTH = 120

@@ -32,6 +32,7 @@ from smcgen.budgets import (
     MAX_CONSTANT,
     MAX_DEGREE,
     MAX_EXPONENT,
+    MAX_EXPONENT_DENOMINATOR,
     MAX_EXPR_CHARS,
     MAX_EXPR_DEPTH,
     MAX_EXPR_NODES,
@@ -250,6 +251,12 @@ class _Builder:
             if vb is not None and abs(vb) > MAX_EXPONENT:
                 raise self.fail(node, f"exponent {vb:g} is larger than {MAX_EXPONENT} in "
                                       "magnitude; check the formula")
+            if (vb is not None and isinstance(b, sp.Rational) and not b.is_Integer
+                    and b.q > MAX_EXPONENT_DENOMINATOR):
+                # an exact exponent p/q with a huge q (179/68350897802859560 from a float
+                # literal) makes SymPy extract exact roots of every numeric factor of the
+                # base without bound (a fuzz-found MemoryError); as a double it is harmless
+                b = sp.Float(vb)
             if const:
                 if va == 0.0 and vb < 0:
                     raise self.fail(node, "zero raised to a negative power; fix the formula")

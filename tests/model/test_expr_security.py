@@ -137,3 +137,20 @@ def test_grammar_that_is_allowed():
     assert parse_expr("0.072", {}) == sp.Rational(72, 1000)       # exact, not a float
     assert parse_expr("1.287e12", {}) == sp.Integer(1287000000000)
     assert parse_expr("2**-2", {}) == sp.Rational(1, 4)
+
+
+def test_exponent_with_a_huge_exact_denominator_is_used_as_a_double():
+    """Fuzz-found (-m slow): (x/232)**(-179/-6.835e16) as an exact rational exponent made
+    SymPy extract exact roots of 232 without bound (MemoryError). The exponent, whose
+    denominator is over budgets.MAX_EXPONENT_DENOMINATOR, is used as a double; simple
+    fractions stay exact."""
+    import sympy as sp
+
+    from smcgen.budgets import MAX_EXPONENT_DENOMINATOR
+    from smcgen.model.expr import parse_expr
+    x = sp.Symbol("x", real=True)
+    e = parse_expr("((x)/(232))**((-179)/(-6.835089780285956e+16))", {"x": x})
+    (p,) = [a for a in sp.preorder_traversal(e) if isinstance(a, sp.Pow)]
+    assert p.exp.is_Float and float(p.exp) == 179 / 6.835089780285956e16
+    assert parse_expr("x**(1/3)", {"x": x}) == x ** sp.Rational(1, 3)
+    assert MAX_EXPONENT_DENOMINATOR >= 1000
