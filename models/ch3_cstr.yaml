@@ -53,9 +53,11 @@ controller:                 # thesis §3.2
   sample_time: 0.01         # T_s <= 0.025 for the delay-error cases (docs/method.md, adaptive_smc)
   sliding: {c: [1.0]}       # rho = 1: delta = x2 (c_rho = 1)
   beta: 0.05
-  gain: {k0: 1.0, gamma: 1.0}
+  # the thesis law as printed: no dead zone, leakage or integral action, |delta| weight 1
+  gain: {k0: 1.0, gamma: 1.0, leakage: 0, dead_zone: 0, kappa: 1.0}
   bounds: {f_max: 0.5, b_min: 0.6667}   # (3.43); f_max chosen by hand in the thesis
-  predictor: {delay: 0.5}
+  predictor: {delay: 0.5, form: thesis}  # (3.20)
+  integral: null
 
 # Closed-loop scenarios of thesis §3.2 (x(0) = (0.4, 0.8) in deviations from the operating point).
 scenarios:

@@ -63,9 +63,11 @@ controller:                   # thesis §4.2
   sample_time: 1.0e-4         # h; 5e-4 already chatters, 1e-3 diverges (docs/method.md, seom_smc)
   sliding: {c: [1.0]}
   beta: 0.01
-  gain: {k0: 1.0, gamma: 1.0}
+  # the thesis law as printed: no dead zone, leakage or integral action, |delta| weight 1
+  gain: {k0: 1.0, gamma: 1.0, leakage: 0, dead_zone: 0, kappa: 1.0}
   bounds: {f_max: 7.0, b_min: 0.3}
-  predictor: {delay: 0.01}
+  predictor: {delay: 0.01, form: thesis}   # (3.20)
+  integral: null
   seom: {zeros: auto, shift: [0.2, 2.0], lambda_s: 0.3, samples: 200}
 
 # Scenarios of thesis §4.2; x(0) = (-0.7, -0.2, 1.0) in deviations from the operating point.

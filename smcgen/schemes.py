@@ -157,11 +157,11 @@ _REF = "smcgen.runtime.reference"
 #: Every implemented scheme, in the order of the thesis' chapters 3, 4, 2, 5.
 REGISTRY: dict[SchemeName, Scheme] = {s.name: s for s in (
     Scheme(SchemeName.ADAPTIVE, "predictor + adaptive-gain sliding mode control",
-           "ch. 3, eqs. (3.14)-(3.23)", frozenset({_SS}), False, False,
+           "ch. 3, eqs. (3.14)-(3.23)", frozenset({_SS}), True, False,
            f"{_SET}:AdaptiveSettings", "smcgen.synthesis.adaptive:synthesize_adaptive",
            f"{_EMIT}:emit_nonlinear", "nonlinear_smc.c.tmpl", f"{_REF}:ReferenceController"),
     Scheme(SchemeName.SEOM, "adaptive SMC on a statically equivalent output",
-           "ch. 4, eqs. (4.4)-(4.34)", frozenset({_SS}), False, False,
+           "ch. 4, eqs. (4.4)-(4.34)", frozenset({_SS}), True, False,
            f"{_SET}:SeomSettings", "smcgen.synthesis.seom:synthesize_seom",
            f"{_EMIT}:emit_nonlinear", "nonlinear_smc.c.tmpl", f"{_REF}:ReferenceController",
            note=" on the statically equivalent output, ch. 4"),

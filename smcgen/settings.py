@@ -18,8 +18,8 @@ from typing import Any, cast
 from smcgen.errors import SynthesisError
 from smcgen.ir import freeze, thaw
 
-__all__ = ["merge_settings", "Settings", "setting", "GainSettings", "SeomOptions",
-           "AdaptiveSettings", "SeomSettings", "NfcNetwork", "EstimatorSettings",
+__all__ = ["merge_settings", "Settings", "setting", "AUTO", "NULL_IS_DEFAULT", "GainSettings",
+           "SeomOptions", "AdaptiveSettings", "SeomSettings", "NfcNetwork", "EstimatorSettings",
            "NfcSettings", "LinearSettings", "DecentralizedSettings"]
 
 
@@ -93,7 +93,11 @@ _SLIDING = {"type": "object", "additionalProperties": False, "maxProperties": 1,
 _BOUNDS = {"oneOf": [{"const": "auto"},
                      _obj({"f_max": {"oneOf": [_nonneg, {"const": "auto"}]},
                            "b_min": {"oneOf": [_num, {"const": "auto"}]}})]}
-_PREDICTOR = {"oneOf": [{"type": "null"}, _obj({"delay": _nonneg})]}
+_PREDICTOR = {"oneOf": [{"type": "null"}, _obj({
+    "delay": _nonneg, "form": {"enum": ["auto", "thesis", "reanchored"]}})]}
+#: ``integral:`` of the nonlinear schemes: null/false (off) or the integral sliding surface.
+_INTEGRAL = {"oneOf": [{"type": "null"}, {"const": False}, _obj({
+    "gain": _pos, "anti_windup": {"enum": ["conditional", "none"]}})]}
 _OBSERVER = {"oneOf": [{"type": "null"}, _obj({
     "measured": {"type": "string", "pattern": _NAME},
     "poles": {"type": "array", "items": _stable, "minItems": 1},
@@ -119,11 +123,21 @@ def _number(path: str, v) -> None:
         raise SynthesisError(f"{path} = {v!r} must be a finite number")
 
 
+#: ``null=`` of :func:`setting`: an explicit null takes the default (the usual case).
+NULL_IS_DEFAULT = object()
+
+
 def setting(default=MISSING, *, schema: dict, doc: str, unit: str = "", check=None,
-            nested=None):
+            nested=None, null=NULL_IS_DEFAULT):
     """A settings field: its default (none: required), JSON schema, documentation,
-    unit, the check of ``from_mapping`` and, for a section, its dataclass."""
-    meta = {"schema": schema, "doc": doc, "unit": unit, "check": check, "nested": nested}
+    unit, the check of ``from_mapping`` and, for a section, its dataclass.
+
+    ``null`` is the value an explicit ``null`` in the section stands for, when it differs
+    from the default (``predictor: null`` is "no predictor", an absent predictor the
+    automatic one): the section must then be merged with ``keep_null`` so that the null
+    of an override survives the merge."""
+    meta = {"schema": schema, "doc": doc, "unit": unit, "check": check, "nested": nested,
+            "null": null}
     if nested is not None:
         return field(default_factory=nested, metadata=meta)
     return field(default=default, metadata=meta)
@@ -155,6 +169,9 @@ class Settings:
                 if raw is not None and not isinstance(raw, Mapping):
                     raise SynthesisError(f"{where} must be a mapping, not {raw!r}")
                 values[f.name] = nested.from_mapping(raw, where)
+                continue
+            if raw is None and f.name in section and f.metadata["null"] is not NULL_IS_DEFAULT:
+                values[f.name] = f.metadata["null"]
                 continue
             if raw is None:
                 if f.default is MISSING:
@@ -213,14 +230,31 @@ def _sample_time():
 
 @dataclass(frozen=True, kw_only=True)
 class GainSettings(Settings):
-    """``gain:`` of the ch. 3/4 law: the adaptive gain k̂ (3.22)."""
+    """``gain:`` of the ch. 3/4 law: the adaptive gain k̂ (3.22).
 
-    k0: float = setting(1.0, schema=_nonneg, doc="initial adaptive gain k̂(0) (3.22)",
-                        check=_check_number(_nonnegative))
-    gamma: float = setting(1.0, schema=_pos, doc="adaptation rate γ̃, k̂' = γ̃ δ̂² (3.22)",
-                           check=_check_number(_positive))
-    k_max: float | None = setting(None, schema=_pos, doc="projection bound of k̂ (default: "
-                                  "guards.default_k_max)", check=_check_number(_positive))
+    A field left out is derived from the model's scales (:mod:`smcgen.synthesis.defaults`;
+    docs/tuning.md); the thesis models give the thesis's numbers."""
+
+    k0: float | None = setting(None, schema=_nonneg, unit="1/time unit",
+                               doc="initial adaptive gain k̂(0) (3.22); default λ",
+                               check=_check_number(_nonnegative))
+    gamma: float | None = setting(None, schema=_pos, unit="1/(time unit² · δ unit²)",
+                                  doc="adaptation rate γ̃, k̂' = γ̃ δ̂² (3.22); default λ²/β²",
+                                  check=_check_number(_positive))
+    k_max: float | None = setting(None, schema=_pos, unit="1/time unit",
+                                  doc="projection bound of k̂ (default: guards.default_k_max)",
+                                  check=_check_number(_positive))
+    leakage: float | None = setting(None, schema=_nonneg, unit="1/time unit",
+                                    doc="σ-modification: k̂' = γ̃ δ_Δ² − leakage (k̂ − k̂(0)); "
+                                    "default λ/10, thesis 0", check=_check_number(_nonnegative))
+    dead_zone: float | None = setting(None, schema=_nonneg, unit="δ unit",
+                                      doc="no adaptation while |δ̂| <= dead_zone (δ_Δ = |δ̂| − "
+                                      "dead_zone); default β, thesis 0",
+                                      check=_check_number(_nonnegative))
+    kappa: float | None = setting(None, schema=_nonneg, unit="1/time unit",
+                                  doc="weight of |δ̂| in the switching term (f̂_max + κ|δ̂|)/b̂_min "
+                                  "(3.22, κ = 1 in the thesis's dimensionless time); default λ",
+                                  check=_check_number(_nonnegative))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -246,23 +280,37 @@ class SeomOptions(Settings):
                                          doc="iterations of the ε-redesign")
 
 
+#: The default of ``predictor`` and ``integral`` of the nonlinear schemes: resolved by
+#: the synthesis from the model (:mod:`smcgen.synthesis.defaults`).
+AUTO = "auto"
+
+
 @dataclass(frozen=True, kw_only=True)
 class AdaptiveSettings(Settings):
-    """``adaptive_smc`` (thesis ch. 3 defaults)."""
+    """``adaptive_smc``: a field left out is derived from the model's own scales
+    (:mod:`smcgen.synthesis.defaults`, docs/tuning.md); the thesis models pin the ch. 3
+    values."""
 
     scheme: str | None = _SCHEME
     sample_time: float = _sample_time()
     sliding: Mapping | None = setting(None, schema=_SLIDING,
-                                      doc="sliding surface: c (c_1..c_ρ) or Q (ρ = 2) (3.18)")
-    beta: float = setting(0.05, schema=_pos, doc="boundary layer β (3.19), Fig. 3.2",
-                          check=_check_number(_positive))
+                                      doc="sliding surface: c (c_1..c_ρ) or Q (ρ = 2) (3.18); "
+                                      "default all roots at −λ")
+    beta: float | None = setting(None, schema=_pos, unit="δ unit",
+                                 doc="boundary layer β (3.19); default from f_max, T_s and the "
+                                 "output's range", check=_check_number(_positive))
     gain: GainSettings = setting(schema=_obj({f.name: f.metadata["schema"]
                                               for f in fields(GainSettings)}),
                                  doc="adaptive gain (3.22)", nested=GainSettings)
     bounds: object = setting(None, schema=_BOUNDS,
                              doc="f_max (3.16), b_min (3.17): numbers or auto")
-    predictor: Mapping | None = setting(None, schema=_PREDICTOR,
-                                        doc="predictor (3.20); absent or null: none")
+    predictor: object = setting(AUTO, schema=_PREDICTOR, null=None,
+                                doc="predictor (3.20) {delay, form: auto|thesis|reanchored}; "
+                                "absent: the model's delay, form auto (re-anchored when the "
+                                "linearization is unstable); null: none")
+    integral: object = setting(AUTO, schema=_INTEGRAL, null=None,
+                               doc="integral sliding surface on the measured error {gain, "
+                               "anti_windup}; absent: on, gain derived; null or false: off")
     observer: Mapping | None = setting(None, schema=_OBSERVER,
                                        doc="sliding observer (4.56) of unmeasured states")
 

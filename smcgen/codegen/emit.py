@@ -43,6 +43,10 @@ __all__ = ["generate", "law_hash", "casadi_static", "resolve_flags"]
 CASADI_VERSION: str = ca.__version__  # type: ignore[attr-defined]
 SYMPY_VERSION: str = sp.__version__
 
+#: The integer constants whose ``#if`` branches are resolved at emission (ctext.resolve_flags).
+EMISSION_FLAGS = ("USE_OBS", "USE_PRED", "REANCHOR", "USE_INT", "ANTI_WINDUP")
+
+
 def _canonical(obj):
     """JSON-ready canonical form of a law's content: SymPy objects by ``srepr``, floats
     by ``repr`` (exact), mappings with sorted keys, dataclasses by their fields (and
@@ -151,7 +155,7 @@ def generate(law: ControllerLaw) -> GeneratedCode:
     except KeyError as exc:  # pragma: no cover - template and emitter out of step
         raise CodegenError(f"template placeholder {exc} has no value") from None
     ic = dict(law.int_constants)
-    source = resolve_flags(source, {k: ic[k] for k in ("USE_OBS", "USE_PRED") if k in ic})
+    source = resolve_flags(source, {k: ic[k] for k in EMISSION_FLAGS if k in ic})
     files = {f"{name}.h": header.encode(), f"{name}.c": source.encode()}
     if casadi_c is not None:
         files[f"{name}_casadi.inc"] = casadi_c

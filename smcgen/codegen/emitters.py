@@ -19,8 +19,8 @@ __all__ = ["emit_nonlinear", "emit_nfc", "emit_linear", "emit_decentralized"]
 
 def _casadi_sizes(name: str, functions) -> dict:
     """``KEY_SZ_ARG/RES/IW/W`` of each CasADi function (at least 1: C has no empty
-    arrays); ``OBS_*`` default to 1 for a law without observer."""
-    sizes = {f"OBS_SZ_{k}": 1 for k in ("ARG", "RES", "IW", "W")}
+    arrays); ``OBS_*``, ``OUT_*`` default to 1 for a law without observer, integral."""
+    sizes = {f"{f}_SZ_{k}": 1 for f in ("OBS", "OUT") for k in ("ARG", "RES", "IW", "W")}
     for fn in functions:
         key = fn.name()[len(name) + 1:].upper()
         sizes.update({f"{key}_SZ_ARG": max(1, fn.sz_arg()), f"{key}_SZ_RES": max(1, fn.sz_res()),
@@ -37,8 +37,19 @@ def _nonlinear_parts(base: Mapping, functions) -> dict:
 
 
 def emit_nonlinear(law: ControllerLaw, base: Mapping, functions) -> dict:
-    """``adaptive_smc``, ``seom_smc``: nonlinear_smc.c.tmpl (ch. 3 law, ch. 4 on h_s)."""
-    return _nonlinear_parts(base, functions)
+    """``adaptive_smc``, ``seom_smc``: nonlinear_smc.c.tmpl (ch. 3 law, ch. 4 on h_s), with
+    the setpoint entry point."""
+    name = base["NAME"]
+    rlo, rhi = law.constants["RLO"], law.constants["RHI"]
+    yop = law.constants["YOP"]
+    accepted = ("any finite value" if rhi >= 1e300 else
+                f"[{c_float(yop + rlo)}, {c_float(yop + rhi)}] (the output's region)")
+    return {**_nonlinear_parts(base, functions),
+            "EXTRA_API": (f"\n/* setpoint of the output, absolute units (default: its operating "
+                          f"value {c_float(yop)});\n * accepted: {comment(accepted)}; returns "
+                          f"{name}_ERR_RANGE (the setpoint is kept) otherwise */"
+                          f"\n#define {name}_ERR_RANGE (-3)"
+                          f"\n{name}_API int {name}_set_setpoint({name}_state *s, double r);")}
 
 
 #: Constant arrays of the smc_nfc networks (initial parameters), emitted as static tables.

@@ -301,8 +301,9 @@ def _check_process_kind(ctx: Context, data: dict, name: str, sc: dict, params: d
                                               (data.get("controller") or {}).get("scheme"))
     if not matrix and not sc.get("open_loop") and value not in (None, 0) \
             and scheme in scheme_names() and not get_scheme(scheme).tracks_setpoint:
+        tracking = ", ".join(n for n in scheme_names() if get_scheme(n).tracks_setpoint)
         raise ctx.error(base + ("setpoint",), f"{scheme} is a regulator (it holds the "
-                        "operating point): setpoint changes are for the ch. 2 schemes; "
+                        f"operating point): setpoint changes are for {tracking}; "
                         "remove 'setpoint'", at_key=True)
     if isinstance(value, list) and (not matrix or len(value) != n_out):
         raise ctx.error(base + ("setpoint", "value"), f"{len(value)} setpoint(s) for "

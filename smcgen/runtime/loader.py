@@ -206,7 +206,7 @@ class CompiledController:
         self.status = 0
 
     def set_setpoint(self, r: float) -> None:
-        """Output setpoint in absolute units (linear schemes; ``NAME_set_setpoint``).
+        """Output setpoint in absolute units (``NAME_set_setpoint``).
 
         Parameters
         ----------
@@ -219,9 +219,11 @@ class CompiledController:
 
         Raises
         ------
+        ValueError
+            The setpoint is not finite or outside the accepted range (the nonlinear
+            schemes accept the output's ``region``); the previous setpoint is kept.
         AttributeError
-            The scheme has no setpoint input (the nonlinear schemes regulate the
-            operating point).
+            The library has no setpoint entry point.
 
         Examples
         --------
@@ -233,18 +235,23 @@ class CompiledController:
         >>> ctrl.set_setpoint(0.5)
         >>> round(ctrl.step([0.0]), 4)
         0.5513
-        >>> smcgen.compile("models/ch3_cstr.yaml", out).set_setpoint(1.0)
+        >>> smcgen.compile("models/ch3_cstr.yaml", out).set_setpoint(float("nan"))
         Traceback (most recent call last):
         ...
-        AttributeError: ch3_cstr: this scheme has no setpoint input (a regulator)
+        ValueError: ch3_cstr: setpoint nan refused (not finite or outside the accepted range, \
+see NAME_set_setpoint in ch3_cstr.h); the previous setpoint is kept
         """
         if self._setpoint is None:
-            raise AttributeError(f"{self.name}: this scheme has no setpoint input (a regulator)")
+            raise AttributeError(f"{self.name}: this library has no setpoint entry point")
         if self._multi:
             for i, v in enumerate(np.atleast_1d(np.asarray(r, float))):
                 self._setpoint(self._sp, i, float(v))
         else:
-            self._setpoint(self._sp, float(r))
+            rc = self._setpoint(self._sp, float(r))
+            if rc < 0:
+                raise ValueError(f"{self.name}: setpoint {r!r} refused (not finite or outside "
+                                 f"the accepted range, see NAME_set_setpoint in {self.name}.h)"
+                                 "; the previous setpoint is kept")
 
     def step(self, y) -> float | np.ndarray:
         """One sample: measured values (absolute units, manifest order) -> input (absolute).

@@ -155,8 +155,7 @@ class NfcReference(NonlinearReferenceBase):
         if valid:
             if self._obs is not None:
                 x = list(self.xo)
-            xhat = ([xv + a - b for xv, a, b in zip(x, self.xs, self.xt)] if i["USE_PRED"]
-                    else x)
+            xhat = self._predict(x)
             try:
                 law = [float(v) for v in self._law(xhat)]
             except (OverflowError, ValueError, ZeroDivisionError):

@@ -60,6 +60,8 @@ class NonlinearReferenceBase:
     xs: list[float]
     xt: list[float]
     xo: list[float]
+    ubuf: list[float]
+    head: int
 
     def __init__(self, law: ControllerLaw):
         self.law = law
@@ -71,6 +73,10 @@ class NonlinearReferenceBase:
         self._rhs = lambda xv, uv: rhs(xv, uv)
         self._h = float(pr.h)
         self._steps = int(pr.steps)
+        self._out = None
+        if "out" in law.functions:
+            fo = law.functions["out"]
+            self._out = sp.lambdify([list(g) for g in fo.inputs], list(fo.outputs), "math")
         self._obs = None
         if "obs" in law.functions:
             ob = law.functions["obs"]
@@ -97,6 +103,20 @@ class NonlinearReferenceBase:
             x[idx] = v
         return x, valid
 
+    def _predict(self, x: list) -> list:
+        """x̂ from the state now, as the C ``predict``: re-anchored (the model integrated from
+        x over the commands in flight, oldest first) or the thesis's x + x* − x̃ (3.20c)."""
+        i = self.i
+        if i.get("REANCHOR"):
+            xh = list(x)
+            for k in range(i["DELAY_STEPS"]):
+                xh = rk4(self._rhs, xh, self.ubuf[(self.head + k) % i["NBUF"]], self._h,
+                         self._steps)
+            return xh
+        if i["USE_PRED"]:
+            return [xv + a - b for xv, a, b in zip(x, self.xs, self.xt)]
+        return list(x)
+
     def _advance(self, y, valid: bool, cmd: float) -> None:
         """Observer with the delayed command, predictor x* with cmd and x~ with it (3.20b)."""
         ud = _delayed_command(self, cmd)
@@ -105,13 +125,14 @@ class NonlinearReferenceBase:
             ym = float(y[0]) - self.xop[m] if valid else self.xo[m]
             obs = self._obs
             self.xo = rk4(lambda xv, uv: obs(xv, uv, [ym]), self.xo, ud, self._h, self._steps)
-        if self.i["USE_PRED"]:
+        if self.i["USE_PRED"] and not self.i.get("REANCHOR"):
             self.xs = rk4(self._rhs, self.xs, cmd, self._h, self._steps)
             self.xt = rk4(self._rhs, self.xt, ud, self._h, self._steps)
 
 
 class ReferenceController(NonlinearReferenceBase):
-    """The ``adaptive_smc`` step in plain Python floats (see module docstring)."""
+    """The ``adaptive_smc`` / ``seom_smc`` step in plain Python floats (mirrors
+    nonlinear_smc.c.tmpl operation by operation)."""
 
     def reset(self) -> None:
         n = self.i["NX"]
@@ -123,49 +144,68 @@ class ReferenceController(NonlinearReferenceBase):
         self.u_last = 0.0
         self.t = 0.0
         self.delta = 0.0
+        self.r = 0.0
+        self.sigma = 0.0
         self.xo = list(self.law.arrays["XO0"])
         self.status = 0
+
+    def set_setpoint(self, r: float) -> None:
+        """Output setpoint in absolute units; ValueError outside [RLO, RHI] (as the C)."""
+        rd = float(r) - self.c["YOP"]
+        if not (math.isfinite(rd) and self.c["RLO"] <= rd <= self.c["RHI"]):
+            raise ValueError(f"{self.law.name}: setpoint {r!r} refused (not finite or outside "
+                             "the accepted range)")
+        self.r = rd
 
     @property
     def state(self) -> dict:
         return {"xs": np.array(self.xs), "xt": np.array(self.xt), "ubuf": np.array(self.ubuf),
                 "k_hat": self.k_hat, "u_last": self.u_last, "t": self.t, "delta": self.delta,
-                "xo": np.array(self.xo), "head": self.head,
+                "r": self.r, "sigma": self.sigma, "xo": np.array(self.xo), "head": self.head,
                 "status": self.status}
 
     def step(self, y) -> float:
         c, i = self.c, self.i
         flags = 0
         x, valid = self._measure(y)
-        delta, cmd = 0.0, self.u_last     # a rejected sample holds the last command
+        use_int = bool(i.get("USE_INT"))
+        delta, cmd, em = 0.0, self.u_last, 0.0   # a rejected sample holds the last command
         if valid:
             if self._obs is not None:
                 x = list(self.xo)      # the observer's estimate replaces the measurement (4.57)
-            xhat = ([xv + a - b for xv, a, b in zip(x, self.xs, self.xt)] if i["USE_PRED"]
-                    else x)
+            xhat = self._predict(x)
             try:
                 e = math.exp(-c["LAMBDA_S"] * self.t)
-                delta, a, b = (float(v) for v in self._law(xhat, [e]))
+                d0, a, b = (float(v) for v in self._law(xhat, [e]))
+                delta = d0 - c["C1"] * self.r
+                if use_int and self._out is not None:
+                    em = float(self._out(x)[0]) - self.r
+                    delta += c["CI"] * self.sigma
             except (OverflowError, ValueError, ZeroDivisionError):
                 valid = False
             else:
-                if not (math.isfinite(delta) and math.isfinite(a) and math.isfinite(b)):
+                if not all(math.isfinite(v) for v in (delta, a, b, em)):
                     valid = False
         if valid:
             s = delta / c["BETA"]
             s = 1.0 if s > 1.0 else (-1.0 if s < -1.0 else s)
-            v = -self.k_hat * delta - s * (c["FMAX"] + abs(delta)) / c["BMIN"]
+            v = -self.k_hat * delta - s * (c["FMAX"] + c["KAPPA"] * abs(delta)) / c["BMIN"]
             den = a
             if abs(a) < c["AGUARD"]:
                 den = c["ASIGN"] * c["AGUARD"]
                 flags |= STATUS_A_GUARD
-            cmd = (v - b) / den
+            cmd = (v - b - c["CI"] * em) / den if use_int else (v - b) / den
             if not math.isfinite(cmd):
                 valid = False
+        raw = cmd if valid else self.u_last
         cmd, flags = hold_and_clip(cmd, valid, flags, self.u_last, c)
         if valid:
-            k = self.k_hat + c["TS"] * c["GAMMA"] * delta * delta
+            dz = max(abs(delta) - c["DEADZONE"], 0.0)
+            k = self.k_hat + c["TS"] * (c["GAMMA"] * dz * dz - c["LEAK"] * (self.k_hat - c["K0"]))
             self.k_hat = c["KMAX"] if k > c["KMAX"] else (c["KMIN"] if k < c["KMIN"] else k)
+            if use_int and (not i.get("ANTI_WINDUP") or raw == cmd
+                            or c["ASIGN"] * em * (raw - cmd) > 0.0):
+                self.sigma += c["TS"] * em
         self._advance(y, valid, cmd)
         self.u_last = cmd
         self.t += c["TS"]

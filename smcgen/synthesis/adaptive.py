@@ -32,9 +32,18 @@ from smcgen.analysis.bounds import f_max as compute_f_max
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw, ExprFunction, RK4Function, StateField, freeze
 from smcgen.schemes import SchemeName, get_scheme
-from smcgen.settings import AdaptiveSettings, merge_settings
+from smcgen.settings import AUTO, AdaptiveSettings, merge_settings
+from smcgen.synthesis.defaults import (
+    boundary_layer,
+    integral_rate,
+    output_span,
+    surface_coefficients,
+    surface_rate,
+    time_scales,
+)
 from smcgen.synthesis.guards import (
     K_MIN,
+    NO_BOUND,
     check_buffer,
     check_substeps,
     default_k_max,
@@ -42,7 +51,7 @@ from smcgen.synthesis.guards import (
 )
 
 __all__ = ["synthesize_adaptive", "sliding_coefficients", "A_GUARD_FRACTION",
-           "predictor_observer", "resolve_settings", "E"]
+           "predictor_observer", "resolve_settings", "E", "surface", "Surface", "assemble"]
 
 #: |a(x̂)| below this fraction of |a(0)| triggers the division guard.
 A_GUARD_FRACTION = 1e-3
@@ -98,7 +107,8 @@ def resolve_settings(an: Analysis, overrides, scheme: SchemeName, cls=AdaptiveSe
     model = an.model
     if model.kind not in get_scheme(scheme).process_kinds:
         raise SynthesisError(f"{scheme} needs a state-space process (dynamics)")
-    settings = cls.from_mapping(merge_settings(model.controller, overrides))
+    # keep_null: ``predictor: null`` means "no predictor", an absent one the automatic one
+    settings = cls.from_mapping(merge_settings(model.controller, overrides, keep_null=True))
     ss = model.state_space
     obs = settings.observer
     if obs and obs.get("measured") is None and len(model.measured) != 1:
@@ -126,35 +136,150 @@ def synthesize_adaptive(an: Analysis, overrides: Mapping | None = None) -> Contr
     model = an.model
     nominal = model.nominal_values()
     rho = an.relative_degree
-    c = sliding_coefficients(settings.sliding, rho)
-    xi = [sp.sympify(e).xreplace(nominal) for e in an.lie[:rho]]
+    sf = surface(an, settings, rho)
+    c = sf.c
+    lie = [sp.sympify(e).xreplace(nominal) for e in an.lie[:rho + 1]]
     nf = an.normal_form
-    return assemble(an, settings, SchemeName.ADAPTIVE,
-                    delta=sp.Add(*[ci * e for ci, e in zip(c, xi)]),
-                    a=sp.sympify(nf.a).xreplace(nominal), b=sp.sympify(nf.b).xreplace(nominal),
-                    da=nf.da, db=nf.db, c=c, lambda_s=0.0, b_min_auto=an.b_min)
+    # the complete equivalent control of δ: δ' = Σ_{i<ρ} c_i L_f^i h + L_f^ρ h + a u, so
+    # the c_i L_f^i h terms join b (for ρ = 1, every thesis example, there are none;
+    # docs/decisions.md, "equivalent control for ρ >= 2")
+    b = sp.sympify(nf.b).xreplace(nominal) + sp.Add(*[c[i - 1] * lie[i] for i in range(1, rho)])
+    return assemble(an, settings, SchemeName.ADAPTIVE, sf,
+                    delta=sp.Add(*[ci * e for ci, e in zip(c, lie[:rho])]),
+                    a=sp.sympify(nf.a).xreplace(nominal), b=b,
+                    da=nf.da, db=nf.db, lambda_s=0.0, b_min_auto=an.b_min,
+                    output=lie[0])
 
 
-def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, *, delta, a, b,
-             da, db, c, lambda_s, b_min_auto, extra_settings=None) -> ControllerLaw:
+@dataclass(frozen=True)
+class Surface:
+    """The sliding surface of a nonlinear scheme: δ = c_0 σ + Σ_i c_i e^{(i−1)} (3.18 with
+    the integral of the measured error σ' = y − r added when ``c0`` > 0)."""
+
+    c: tuple              # c_1..c_ρ, c_ρ = 1
+    c0: float             # integral coefficient (0: no integral action)
+    anti_windup: bool     # conditional integration
+    lam: float            # the surface rate λ the defaults derive from
+    predictor: dict | None    # {"delay", "form"} resolved, or None
+    rules: dict           # setting path -> rule of a derived value
+    notes: tuple
+
+
+def _predictor(an: Analysis, settings, sc) -> tuple:
+    """(resolved predictor {"delay", "form"} or None, rule, notes)."""
+    model = an.model
+    pred = settings.predictor
+    if pred is AUTO or pred == AUTO:
+        if not model.delay > 0:
+            return None, "", ()
+        pred = {}
+        rule = f"predictor.delay = θ = {model.delay:g} (the model's input delay)"
+    elif pred is None:
+        return None, "", ()
+    else:
+        rule = ""
+    delay = float(pred.get("delay", model.delay))
+    form = pred.get("form", AUTO)
+    notes = []
+    if form == AUTO:
+        if sc.unstable:
+            form = "reanchored"
+            rule = (rule + "; " if rule else "") + (
+                f"predictor.form = reanchored: the linearization has the unstable pole "
+                f"{sc.unstable_pole:+.4g} 1/{model.time_unit}, and the thesis predictor "
+                "(3.20) integrates the model open loop, which diverges (the Smith-predictor "
+                "limitation); re-anchored, the model is integrated from the measured x(t)")
+        else:
+            form = "thesis"
+            rule = (rule + "; " if rule else "") + (
+                "predictor.form = thesis (3.20): the linearization is stable")
+    elif form == "thesis" and sc.unstable and delay > 0:
+        notes.append(f"predictor.form = thesis on an open-loop-unstable process (pole "
+                     f"{sc.unstable_pole:+.4g}): the predictor (3.20) integrates the model "
+                     "open loop and diverges; use form: reanchored (or leave form out)")
+    return {"delay": delay, "form": form}, rule, tuple(notes)
+
+
+def surface(an: Analysis, settings, rho: int) -> Surface:
+    """The surface, the integral action and the predictor of a nonlinear scheme, each from
+    its setting or derived from the model's scales (:mod:`smcgen.synthesis.defaults`)."""
+    model = an.model
+    ts = float(settings.sample_time)
+    sc = time_scales(an, model.delay, ts)
+    predictor, prule, pnotes = _predictor(an, settings, sc)
+    theta = predictor["delay"] if predictor is not None else 0.0
+    lam, lam_rule = surface_rate(time_scales(an, max(theta, model.delay), ts))
+    rules = {"lambda": lam_rule}
+    if prule:
+        rules["predictor"] = prule
+    integral = settings.integral
+    use_int = integral is not None and integral is not False
+    spec = {} if (integral is AUTO or integral == AUTO or not use_int) else dict(integral)
+    anti_windup = spec.get("anti_windup", "conditional") == "conditional"
+    if settings.sliding is not None:
+        c = sliding_coefficients(settings.sliding, rho)
+        c0 = 0.0
+        if use_int:
+            if "gain" in spec:
+                c0 = float(spec["gain"])
+            else:
+                c0 = integral_rate(lam, theta) * c[0]
+                rules["integral.gain"] = (f"c_0 = λ_I c_1 = {c0:.4g}, λ_I = 1/(4 (1/λ + θ)) = "
+                                          f"{integral_rate(lam, theta):.4g}")
+            _check_hurwitz((c0,) + c)
+    elif use_int:
+        lam_i = float(spec["gain"]) if "gain" in spec else integral_rate(lam, theta)
+        full = surface_coefficients(lam, rho, lam_i)
+        c0, c = full[0], full[1:]
+        rules["sliding.c"] = (f"(s + λ)^{rho - 1} (s + λ_I), λ = {lam:.4g}, λ_I = {lam_i:.4g}"
+                              + ("" if "gain" in spec else " = 1/(4 (1/λ + θ))"))
+    else:
+        c0, c = 0.0, surface_coefficients(lam, rho)[1:]
+        rules["sliding.c"] = f"(s + λ)^{rho - 1}, λ = {lam:.4g}"
+    return Surface(c=tuple(float(v) for v in c), c0=float(c0), anti_windup=anti_windup,
+                   lam=lam, predictor=predictor, rules=rules, notes=pnotes)
+
+
+def _check_hurwitz(coeffs: tuple) -> None:
+    """c_0 + c_1 s + … + c_ρ s^ρ with the integral coefficient: Hurwitz, or an error."""
+    roots = np.roots(list(coeffs)[::-1])
+    if any(r.real >= 0 for r in roots):
+        raise SynthesisError(f"the integral sliding surface c_0 + c_1 s + … = {list(coeffs)} "
+                             f"has roots {np.round(roots, 4).tolist()} not in the open left "
+                             "half-plane; lower integral.gain or change sliding.c")
+
+
+def _output_window(an: Analysis, output) -> tuple[float, float]:
+    """Accepted setpoints (deviation units): the region of the output's state when the
+    output is that state, else any finite value."""
+    model = an.model
+    ss = model.state_space
+    for s_name, xs in zip(ss.states, ss.x):
+        if sp.simplify(output - xs) == 0 and s_name in model.region:
+            lo, hi = model.region[s_name]
+            return lo - ss.operating_point[s_name], hi - ss.operating_point[s_name]
+    return -NO_BOUND, NO_BOUND
+
+
+def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: Surface, *,
+             delta, a, b, da, db, lambda_s, b_min_auto, output, extra_settings=None
+             ) -> ControllerLaw:
     """The ControllerLaw of the ch. 3 law (3.22)-(3.23) on the given δ, a, b.
 
     Shared by ``adaptive_smc`` (output h) and ``seom_smc`` (output h_s, where a, b and δ
-    also depend on E = e^{-λ_s t}).
+    also depend on E = e^{-λ_s t}). ``output`` is the measured output h(x) whose error the
+    integral action integrates and whose setpoint the surface tracks.
     """
     model = an.model
     ss = model.state_space
     x = ss.x
-    ts, beta = float(settings.sample_time), float(settings.beta)
-    k0, gamma = float(settings.gain.k0), float(settings.gain.gamma)
-    k_max = (default_k_max(k0, ts) if settings.gain.k_max is None
-             else float(settings.gain.k_max))
-    if k_max < k0:
-        raise SynthesisError(f"controller.gain.k_max = {k_max:g} is below k0 = {k0:g}; the "
-                             "adaptive gain is projected onto [0, k_max]: raise k_max")
+    c = sf.c
+    ts = float(settings.sample_time)
+    rho = len(c)
+    rules = dict(sf.rules)
     bounds = settings.bounds
     bounds = {"f_max": "auto", "b_min": "auto"} if bounds in (None, "auto") else dict(bounds)
-    notes = []
+    notes = list(sf.notes)
     nominal = model.nominal_values()
     unc_boxes = {model.symbols[k]: (p.low, p.high) for k, p in model.uncertain.items()}
     region = {xs: (model.region[s][0] - ss.operating_point[s],
@@ -164,9 +289,13 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, *, de
     b_min = bounds.get("b_min", "auto")
     if b_min == "auto":
         if b_min_auto is None:
-            raise SynthesisError("bounds.b_min = auto needs an uncertainty section; give a number")
-        b_min = b_min_auto.value
-        notes.append(f"b_min = {b_min:.6g} computed over the {b_min_auto.over} (3.17)")
+            if model.uncertain:
+                raise SynthesisError("bounds.b_min = auto could not be computed; give a number")
+            b_min = 1.0
+            notes.append("b_min = 1: no uncertain parameters (the nominal input gain)")
+        else:
+            b_min = b_min_auto.value
+            notes.append(f"b_min = {b_min:.6g} computed over the {b_min_auto.over} (3.17)")
     b_min = float(b_min)
     if not b_min > 0:
         raise SynthesisError(f"b_min = {b_min:.4g} <= 0: the uncertainty of the input gain is "
@@ -176,13 +305,37 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, *, de
                      f"{b_min_auto.value:.4g} over the {b_min_auto.over}")
     f_max = bounds.get("f_max", "auto")
     if f_max == "auto":
-        fm = compute_f_max(a.xreplace(at_start), b.xreplace(at_start),
-                           sp.sympify(da).xreplace(at_start), sp.sympify(db).xreplace(at_start),
-                           x, region, unc_boxes, nominal)
-        f_max = fm.value
-        notes.append(f"f_max = {f_max:.6g} computed over the {fm.over} (3.16)"
-                     + (" at t = 0" if lambda_s else ""))
+        if not model.uncertain:
+            f_max = 0.0
+            notes.append("f_max = 0: no uncertain parameters")
+        else:
+            fm = compute_f_max(a.xreplace(at_start), b.xreplace(at_start),
+                               sp.sympify(da).xreplace(at_start),
+                               sp.sympify(db).xreplace(at_start), x, region, unc_boxes, nominal)
+            f_max = fm.value
+            notes.append(f"f_max = {f_max:.6g} computed over the {fm.over} (3.16)"
+                         + (" at t = 0" if lambda_s else ""))
     f_max = float(f_max)
+
+    lam = sf.lam
+    gs = settings.gain
+    k0 = _derived(gs.k0, lam, rules, "gain.k0", f"k̂(0) = λ = {lam:.4g}")
+    if settings.beta is not None:
+        beta = float(settings.beta)
+    else:
+        lo_u, hi_u = model.input_limits
+        span, span_rule = output_span(an, model.region, hi_u - lo_u)
+        beta, beta_rule = boundary_layer(lam, rho, span, f_max, b_min, k0, ts)
+        rules["beta"] = beta_rule + f" (output span {span:.4g}: {span_rule})"
+    gamma = _derived(gs.gamma, lam * lam / (beta * beta), rules, "gain.gamma",
+                     "γ̃ = λ²/β²")
+    leakage = _derived(gs.leakage, lam / 10.0, rules, "gain.leakage", "leakage = λ/10")
+    dead_zone = _derived(gs.dead_zone, beta, rules, "gain.dead_zone", "dead zone = β")
+    kappa = _derived(gs.kappa, lam, rules, "gain.kappa", "κ = λ")
+    k_max = default_k_max(k0, ts) if gs.k_max is None else float(gs.k_max)
+    if k_max < k0:
+        raise SynthesisError(f"controller.gain.k_max = {k_max:g} is below k0 = {k0:g}; the "
+                             "adaptive gain is projected onto [0, k_max]: raise k_max")
 
     a_op = float(a.xreplace({xs: sp.S.Zero for xs in x}).xreplace(at_start).evalf(30))
     if a_op == 0:
@@ -190,26 +343,38 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, *, de
                              "operating point")
     a_guard = A_GUARD_FRACTION * abs(a_op)
 
-    po = predictor_observer(an, settings, ts)
+    po = predictor_observer(an, settings, ts, sf.predictor)
     use_pred, steps, observer, meas_idx = po.use_pred, po.steps, po.observer, po.meas_idx
     lo, hi = model.input_limits
     substeps = po.substeps
+    use_int = sf.c0 > 0
     functions = {"law": ExprFunction(inputs=(tuple(x), (E,)), outputs=(delta, a, b)),
                  **po.functions}
+    if use_int:
+        functions["out"] = ExprFunction(inputs=(tuple(x),), outputs=(output,))
     fields = [*po.pred_fields,
               StateField("k_hat", 1, "adaptive gain k^ (3.22)"),
               StateField("u_last", 1, "last command, deviation units"),
               StateField("t", 1, f"time since NAME_init, {model.time_unit}"),
               StateField("delta", 1, "sliding variable of the last step (3.18), for monitoring"),
+              StateField("r", 1, "setpoint of the output, deviation units (NAME_set_setpoint)"),
+              *([StateField("sigma", 1, "integral of the measured output error y - r, "
+                            f"output unit x {model.time_unit}")] if use_int else []),
               *po.obs_fields]
     measured_names = po.measured_names
+    rlo, rhi = _output_window(an, output)
     resolved = {
         "scheme": scheme.value, "sample_time": ts, "sliding": {"c": list(c)}, "beta": beta,
-        "gain": {"k0": k0, "gamma": gamma, "k_max": k_max},
+        "gain": {"k0": k0, "gamma": gamma, "k_max": k_max, "leakage": leakage,
+                 "dead_zone": dead_zone, "kappa": kappa},
         "bounds": {"f_max": f_max, "b_min": b_min},
-        "predictor": ({"delay": steps * ts, "samples": steps} if use_pred else None),
+        "predictor": ({"delay": steps * ts, "samples": steps, "form": sf.predictor["form"]}
+                      if use_pred else None),
+        "integral": ({"gain": sf.c0, "anti_windup": "conditional" if sf.anti_windup
+                      else "none"} if use_int else None),
         "observer": observer, "input_limits": [lo, hi], "a_guard": a_guard,
         "rk4_substeps": substeps, "title": model.title, "time_unit": model.time_unit,
+        "derived": rules,
         **(extra_settings or {}),
     }
     return ControllerLaw(
@@ -218,14 +383,26 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, *, de
                           "BMIN": b_min, "ULO": float(lo), "UHI": float(hi),
                           "UOP": float(ss.operating_point[ss.input]), "AGUARD": a_guard,
                           "ASIGN": 1.0 if a_op > 0 else -1.0, "KMIN": K_MIN, "KMAX": k_max,
-                          "LAMBDA_S": float(lambda_s)}),
+                          "LAMBDA_S": float(lambda_s), "LEAK": leakage, "DEADZONE": dead_zone,
+                          "KAPPA": kappa, "C1": float(c[0]), "CI": sf.c0,
+                          "YOP": float(ss.output_op), "RLO": rlo, "RHI": rhi}),
         int_constants=freeze({"NX": len(x), "NY": len(meas_idx), "NU": 1, "NBUF": po.nbuf,
                               "DELAY_STEPS": steps, "USE_PRED": int(use_pred),
-                              "USE_OBS": int(observer is not None)}),
+                              "USE_OBS": int(observer is not None),
+                              "REANCHOR": int(po.reanchor), "USE_INT": int(use_int),
+                              "ANTI_WINDUP": int(use_int and sf.anti_windup)}),
         arrays=freeze(po.arrays),
         state_fields=tuple(fields), measured=tuple(measured_names), states=tuple(ss.states),
         input=ss.input, operating_point=ss.operating_point, settings=freeze(resolved),
         model_hash="", notes=tuple(notes))
+
+
+def _derived(given, value: float, rules: dict, path: str, rule: str) -> float:
+    """A setting's value: as given, or ``value`` with its rule recorded."""
+    if given is not None:
+        return float(given)
+    rules[path] = f"{rule} = {value:.4g}" if "=" not in rule.split("=", 1)[-1] else rule
+    return float(value)
 
 
 def _windows(model, op: list, meas_idx: list) -> dict:
@@ -241,6 +418,7 @@ class PredictorObserver:
     schemes (see :func:`predictor_observer`)."""
 
     use_pred: bool
+    reanchor: bool            # the re-anchored form (else the thesis's 3.20)
     steps: int                # predictor delay in samples
     substeps: int             # RK4 sub-steps per sample
     nbuf: int                 # ring-buffer length
@@ -253,18 +431,38 @@ class PredictorObserver:
     arrays: dict              # XOP, YLO, YHI, MEAS_IDX, XO0
 
 
-def predictor_observer(an: Analysis, settings, ts: float) -> PredictorObserver:
+def predictor_observer(an: Analysis, settings, ts: float,
+                       predictor: Mapping | None | object = AUTO) -> PredictorObserver:
     """Predictor and observer of a nonlinear scheme from its resolved settings.
 
-    ``functions`` holds ``pred`` (RK4 of the nominal model over one sample) and, with an
-    observer, ``obs``.
+    ``predictor`` is the resolved predictor ``{"delay", "form"}`` or None (none); left
+    out, ``settings.predictor`` is read as written (a mapping or null: the thesis form,
+    as ``smc_nfc`` uses it). ``functions`` holds ``pred`` (RK4 of the nominal model over
+    one sample) and, with an observer, ``obs``.
+
+    Two predictor forms share the ring buffer of the commands in flight:
+
+    * ``thesis`` (3.20): x̂ = x + x* − x̃ with x* the delay-free model and x̃ = x*(t − θ̃)
+      from the history of x*; both are integrated open loop, so on an open-loop-unstable
+      process x* and x̃ diverge (the Smith-predictor limitation);
+    * ``reanchored``: x̂(t + θ̃ | t) = the nominal model integrated from the measured (or
+      observed) x(t) over the θ̃/T_s commands u(t − θ̃) … u(t − T_s) already sent, every
+      sample anew: nothing is integrated open loop for longer than θ̃ (a finite-spectrum
+      predictor in the sense of Manitius & Olbrot, IEEE TAC 24 (1979) 541-553, evaluated
+      by simulation). Its cost is θ̃/T_s RK4 steps per sample instead of one.
     """
     model = an.model
     ss = model.state_space
     x = ss.x
     nominal = model.nominal_values()
-    pred = settings.predictor            # docs/model-format.md §3: absent or null = no predictor
+    if predictor is AUTO:
+        raw = settings.predictor          # docs/model-format.md §3: null = no predictor
+        predictor = (None if raw is None else
+                     {"delay": float(raw.get("delay", model.delay)),
+                      "form": raw.get("form", "thesis")})
+    pred = predictor
     use_pred = pred is not None
+    reanchor = bool(use_pred and pred.get("form") == "reanchored")
     steps = 0
     if use_pred:
         theta = float(pred.get("delay", model.delay))
@@ -289,13 +487,16 @@ def predictor_observer(an: Analysis, settings, ts: float) -> PredictorObserver:
         "pred": RK4Function(x=tuple(x), u=ss.u, extra=(), rhs=tuple(rhs), steps=substeps,
                             h=ts / substeps),
     }
-    pred_fields = (
+    pred_fields: tuple = (
         StateField("xs", len(x), "x*: delay-free model prediction (3.20a), deviation units"),
         StateField("xt", len(x), "x~: model with the estimated delay (3.20b), deviation units"),
         StateField("ubuf", nbuf, "ring buffer of past commands u(t - k Ts), deviation units"),
         StateField("xhist", nbuf * len(x), "ring buffer of past x*, NX values per sample, "
                    "same head as ubuf: x~ = x*(t - theta~)"),
     )
+    if reanchor:
+        pred_fields = (StateField("ubuf", nbuf, "ring buffer of the commands in flight "
+                                  "u(t - k Ts), deviation units (re-anchored predictor)"),)
     obs_fields = ()
     xo0 = [0.0] * len(x)
     observer = None
@@ -322,7 +523,8 @@ def predictor_observer(an: Analysis, settings, ts: float) -> PredictorObserver:
     arrays = {"XOP": tuple(op),
               **_windows(model, op, meas_idx),
               "MEAS_IDX": tuple(meas_idx), "XO0": tuple(xo0)}
-    return PredictorObserver(use_pred=use_pred, steps=steps, substeps=substeps, nbuf=nbuf,
+    return PredictorObserver(use_pred=use_pred, reanchor=reanchor, steps=steps,
+                             substeps=substeps, nbuf=nbuf,
                              functions=functions, pred_fields=pred_fields,
                              obs_fields=obs_fields, observer=observer, meas_idx=meas_idx,
                              measured_names=measured_names, arrays=arrays)

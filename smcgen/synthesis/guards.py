@@ -28,7 +28,7 @@ import sys
 
 from smcgen.errors import SynthesisError
 
-__all__ = ["REGION_MARGIN", "FALLBACK_RANGE", "MAX_BUFFER_SAMPLES", "MAX_RK4_SUBSTEPS",
+__all__ = ["NO_BOUND", "REGION_MARGIN", "FALLBACK_RANGE", "MAX_BUFFER_SAMPLES", "MAX_RK4_SUBSTEPS",
            "K_MIN", "measurement_window", "default_k_max", "check_buffer", "check_substeps"]
 
 #: The window of a measured state is its region widened by this fraction of its width.
@@ -42,7 +42,9 @@ MAX_RK4_SUBSTEPS = 64
 #: Lower bound of the adaptive gain (3.22: k^ >= 0).
 K_MIN = 0.0
 #: "No bound" as a finite double (printable in C; every finite measurement is inside).
-_NO_BOUND = sys.float_info.max
+#: "no bound": the largest double (a window or range that only finiteness limits).
+NO_BOUND = sys.float_info.max
+_NO_BOUND = NO_BOUND
 
 
 def measurement_window(op: float, region: tuple | None) -> tuple[float, float]:

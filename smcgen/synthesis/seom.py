@@ -30,7 +30,7 @@ from smcgen.ir import Analysis, ControllerLaw
 from smcgen.schemes import SchemeName
 from smcgen.settings import SeomSettings
 from smcgen.symbolic import Undecidable, vanishes
-from smcgen.synthesis.adaptive import E, assemble, resolve_settings, sliding_coefficients
+from smcgen.synthesis.adaptive import E, assemble, resolve_settings, surface
 
 __all__ = ["synthesize_seom"]
 
@@ -72,7 +72,8 @@ def synthesize_seom(an: Analysis, overrides: Mapping | None = None) -> Controlle
     if not rel1:
         raise SynthesisError("the auxiliary output h_e has relative degree > 1; seom_smc "
                              "implements the relative-degree-1 case of the thesis")
-    c = sliding_coefficients(settings.sliding, 1)
+    sf = surface(an, settings, 1)
+    c = sf.c
     hs = h + E * extra
     lg_h = lie_derivative(h, g, x)
     lf_h = lie_derivative(h, f, x)
@@ -91,6 +92,7 @@ def synthesize_seom(an: Analysis, overrides: Mapping | None = None) -> Controlle
     seom_info = {"epsilon": list(se.epsilon), "lambda_s": lam,
                  "desired_zeros": [[complex(z).real, complex(z).imag] for z in se.desired_zeros],
                  "singular_time": se.singular_time, "margin_lost_time": se.margin_lost_time}
-    law = assemble(an, settings, SchemeName.SEOM, delta=c[0] * hs, a=a, b=b, da=da, db=db, c=c,
-                   lambda_s=lam, b_min_auto=bmin_auto, extra_settings={"seom": seom_info})
+    law = assemble(an, settings, SchemeName.SEOM, sf, delta=c[0] * hs, a=a, b=b, da=da, db=db,
+                   lambda_s=lam, b_min_auto=bmin_auto, output=h,
+                   extra_settings={"seom": seom_info})
     return law

@@ -30,7 +30,8 @@ def test_registry_lists_the_six_schemes_with_their_flags():
                                            "fopdt_smc", "decentralized_smc", "smc_nfc"}
     assert all(REGISTRY[n].name is n for n in REGISTRY)
     tracking = {n.value for n, s in REGISTRY.items() if s.tracks_setpoint}
-    assert tracking == {"sopdt_smc", "fopdt_smc", "decentralized_smc"}
+    assert tracking == {"sopdt_smc", "fopdt_smc", "decentralized_smc", "adaptive_smc",
+                        "seom_smc"}
     assert {n.value for n, s in REGISTRY.items() if s.multi_loop} == {"decentralized_smc"}
     ss, tf, tm = ProcessKind.STATE_SPACE, ProcessKind.TRANSFER_FUNCTION, \
         ProcessKind.TRANSFER_MATRIX
@@ -102,8 +103,13 @@ def test_status_is_one_flag_per_bit():
 def test_typed_settings_fill_defaults():
     s = AdaptiveSettings.from_mapping({"scheme": "adaptive_smc", "sample_time": 0.01,
                                        "gain": {"gamma": 2}})
-    assert (s.beta, s.gain.k0, s.gain.gamma, s.gain.k_max) == (0.05, 1.0, 2, None)
-    assert s.predictor is None and s.observer is None
+    # left out: derived from the model's scales by the synthesis (synthesis/defaults.py)
+    assert (s.beta, s.gain.k0, s.gain.gamma, s.gain.k_max) == (None, None, 2, None)
+    assert s.predictor == "auto" and s.integral == "auto" and s.observer is None
+    # an explicit null is "none", distinct from an absent (automatic) predictor
+    off = AdaptiveSettings.from_mapping({"sample_time": 0.01, "predictor": None,
+                                         "integral": None})
+    assert off.predictor is None and off.integral is None
     n = NfcSettings.from_mapping({"sample_time": 0.1, "nfc": {"psi": 0.1}})
     assert (n.gamma, n.nfc.terms, n.nfc.psi, n.nfc.mode, n.estimator.hidden) == \
         (50.0, 7, 0.1, "blend", 5)
@@ -142,7 +148,7 @@ def test_settings_are_frozen_and_documented():
     with pytest.raises(AttributeError):
         s.beta = 1.0
     unit, doc, default = AdaptiveSettings.documentation()["beta"]
-    assert default == 0.05 and "boundary layer" in doc
+    assert default is None and "boundary layer" in doc and unit == "δ unit"
 
 
 def test_typed_hand_off_hashes_as_the_tagged_mapping_it_replaced():

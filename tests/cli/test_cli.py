@@ -140,10 +140,15 @@ def test_analyze_prints_the_settings_used(tmp_path, capsys):
     p.write_text(text)
     code, out, _ = _run(capsys, "analyze", str(p), "--json")
     settings = json.loads(out)["controller"]["settings"]
-    assert code == 0 and settings["beta"] == 0.05          # the documented default
-    assert settings["predictor"] == {"delay": 0.5, "samples": 50}
+    # the derived boundary layer (docs/tuning.md): the sampled loop's bound
+    # f_max / (b_min (0.5/T_s - k0)) with f_max = 0.5, b_min = 0.6667, T_s = 0.01, k0 = 1,
+    # larger here than 0.5 % of x2's region
+    beta = 0.5 / (0.6667 * (0.5 / 0.01 - 1.0))
+    assert code == 0 and settings["beta"] == pytest.approx(beta, rel=1e-12)
+    assert "monotone" in settings["derived"]["beta"]
+    assert settings["predictor"] == {"delay": 0.5, "samples": 50, "form": "thesis"}
     code, out, _ = _run(capsys, "analyze", str(p))
-    assert "Controller settings used (defaults filled):" in out and "beta: 0.05" in out
+    assert "Controller settings used (defaults filled):" in out and f"beta: {beta!r}" in out
 
 
 def test_simulate_without_scenarios_exits_2(tmp_path, capsys):

@@ -367,9 +367,10 @@ def _cli(args, capsys):
 
 def test_huge_predictor_delay_is_refused_with_its_numbers(tmp_path, capsys):
     text = (MODELS / "ch3_cstr.yaml").read_text()
-    assert "predictor: {delay: 0.5}" in text
+    assert "predictor: {delay: 0.5, form: thesis}" in text
     path = tmp_path / "m.yaml"
-    path.write_text(text.replace("predictor: {delay: 0.5}", "predictor: {delay: 1000}", 1))
+    path.write_text(text.replace("predictor: {delay: 0.5, form: thesis}",
+                                 "predictor: {delay: 1000}", 1))
     rc, err = _cli(["compile", str(path), "-o", str(tmp_path / "out")], capsys)
     assert rc == 2, err
     assert "100000 samples" in err and "20000" in err and "sample_time >=" in err
@@ -417,7 +418,8 @@ def test_a_refused_model_leaves_no_output_folder(tmp_path, capsys):
     over the ring-buffer budget) creates no output folder, not even an empty one."""
     text = (MODELS / "ch3_cstr.yaml").read_text()
     path = tmp_path / "m.yaml"
-    path.write_text(text.replace("predictor: {delay: 0.5}", "predictor: {delay: 1000}", 1))
+    path.write_text(text.replace("predictor: {delay: 0.5, form: thesis}",
+                                 "predictor: {delay: 1000}", 1))
     rc, err = _cli(["compile", str(path), "-o", str(tmp_path / "new" / "out")], capsys)
     assert rc == 2, err
     assert not (tmp_path / "new").exists()

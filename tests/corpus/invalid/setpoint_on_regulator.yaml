@@ -1,146 +1,71 @@
-# Invalid on purpose (tests/test_validation.py): was an unlocated error after the controller was built.
-# Based on models/ch3_cstr.yaml with one change.
-# Exothermic CSTR of Ray (1981), thesis chapter 3 (eqs. 3.29-3.34).
-# Dimensionless: x1 = conversion, x2 = temperature; the thesis writes the model in
-# deviations from (x1d, x2d); here it is written in absolute form, which smcgen
-# shifts itself, so that a parameter change in a scenario moves the equilibrium
-# physically (docs/model-format.md §4).
+# corpus: a setpoint scenario for smc_nfc, which regulates its operating point
+# Isothermal CSTR A <-> B -> C of Kravaris & Palanki (1988), thesis chapter 5 (5.52-5.59).
+# Dimensionless; x1, x2, x3 are the concentrations of A, B, C; the input is the
+# molar feed rate of B. Written in absolute form; the thesis's deviation form
+# (5.52) follows from it. The steady state at u_d = 1 is x1 = 0.34671,
+# x2 = 0.87960, x3 = Da3 x2^2 = 0.77370 (the thesis prints 0.8796 for x3, a typo).
 smcgen: 1
-name: ch3_cstr
-title: Exothermic CSTR of Ray (thesis ch. 3)
-time_unit: min
+name: ch5_cstr
+title: Isothermal CSTR A<->B->C of Kravaris and Palanki (thesis ch. 5)
+time_unit: dimensionless time
 
 parameters:
-  Da: 0.072       # Damkoehler number
-  phi: 20.0       # activation energy
-  B: 8.0          # heat of reaction
-  delta: 0.3      # heat-transfer coefficient (also the input gain)
+  Da1: 3.0
+  Da2: 0.5
+  Da3: 1.0
 
 uncertain:
-  e_f: {nominal: 0.2, range: [0.1, 0.3]}   # unmodelled first-order side reaction (3.33)
-  e_g: {nominal: 0.1, range: [0.1, 0.1]}   # measuring error in the input gain (3.34)
+  e_f: {nominal: 0.05, range: [0.04, 0.06]}   # first-order side reaction of B (5.58)
+  e_g: {nominal: 0.3, range: [0.3, 0.3]}      # error in the feed rate of B (5.59)
 
-states:           # the lowest of the three steady states at u = 0 (docs/method.md, Conventions)
-  x1: 0.144
-  x2: 0.886
+states:
+  x1: 0.3467
+  x2: 0.8796
+  x3: 0.7737
 input:
-  u: 0.0
+  u: 1.0
 
-# The thesis prints x1d = 0.144 to three digits; the exact equilibrium for
-# x2d = 0.886 is 0.143975 (1.7e-4 relative): tolerate the printed rounding.
-equilibrium_tolerance: 5.0e-4
-
-output: x2
-
-let:
-  r: Da*(1 - x1)*exp(x2/(1 + x2/phi))
+output: x3
 
 dynamics:
-  x1: -x1 + r
-  x2: -(1 + delta)*x2 + B*r + delta*u
+  x1: 1 - x1 - Da1*x1 + Da2*x2**2
+  x2: -x2 + Da1*x1 - Da2*x2**2 - Da3*x2**2 + u
+  x3: -x3 + Da3*x2**2
 
 uncertainty:
-  x2: -e_f*(x1 - x1_op) + e_g*u
+  x2: -e_f*(x2 - x2_op) + e_g*(u - u_op)
 
-delay: 0.5
-input_limits: [-10, 10]     # the thesis gives none; about 7 is needed (docs/method.md, Conventions)
+input_limits: [-5, 5]
+measured: [x3]
 region:
-  x1: [0.0, 0.5]
-  x2: [0.0, 1.5]
+  x1: [0.0, 1.0]
+  x2: [0.2, 1.5]
+  x3: [0.0, 1.5]
 
-controller:                 # thesis §3.2
-  scheme: adaptive_smc
-  sample_time: 0.01         # T_s <= 0.025 needed for the delay-error cases (docs/method.md, Conventions)
-  sliding: {c: [1.0]}       # rho = 1: delta = x2 (c_rho = 1)
-  beta: 0.05
-  gain: {k0: 1.0, gamma: 1.0}
-  bounds: {f_max: 0.5, b_min: 0.6667}   # (3.43); f_max chosen by hand in the thesis
-  predictor: {delay: 0.5}
+controller:                 # thesis §5.4
+  scheme: smc_nfc
+  sample_time: 0.001        # docs/decisions.md 52; psi = 0.1 chatters from T_s = 0.004
+  sliding: {c: [100.0]}     # delta = 100 xi1 + xi2, c = [100, 1] (5.17)
+  gamma: 50
+  bounds: auto              # B, A from e_f in [0.04, 0.06], e_g = 0.3 (5.67)-(5.68)
+  observer:                 # only x3 measured (5.69); Appendix D places the poles
+    measured: x3
+    poles: [-4, -4]
+    switching_gain: 2.0
+    boundary_layer: 0.01
+    initial: {x1: x1_op + 0.55, x2: x2_op + 0.45, x3: x3_op + 0.5}
+  nfc: {terms: 7, alpha: [1, 0.01], K3: 0.5, eta: 0.5, momentum: 0, psi: 3, width: 0.25}
+  estimator: {q: 2, hidden: 5, eta: 0.3, momentum: 0.01, init: 0.01, seed: 1}
 
-# Closed-loop scenarios of thesis §3.2 (x(0) = (0.4, 0.8) in deviations from the operating point).
+# PIDSMC baseline (Li, Wang & Gao 2001; thesis §5.4.3): initial gains and adaptation rates.
+baselines:
+  pidsmc: {Kp: 6, Ki: 0.2, Kd: 0.5, lambda: 2, gamma: [0.01, 0.1, 0.2]}
+
+# Closed-loop scenarios of thesis §5.4; the thesis gives x(0) in deviations from the
+# steady state, x(0) = (0.5, 0.5, 0.5), observer start (0.55, 0.45, 0.5).
+# a setpoint for a regulator: smc_nfc holds the operating point (docs/model-format.md §4)
 scenarios:
   nominal:
-    title: with the nonlinear predictor
-    figure: "3.2"
-    horizon: 60
-    initial: {x1: x1_op + 0.4, x2: x2_op + 0.8}
-  without_predictor:
-    title: without the predictor
-    figure: "3.2"
-    horizon: 60
-    initial: {x1: x1_op + 0.4, x2: x2_op + 0.8}
-    controller: {predictor: null}
-    setpoint: {value: 0.1, at: 5}
-  disturbances:
-    title: extra disturbances d1 = 0.05, d2 = 0.2 from t = 20
-    figure: "3.3"
-    horizon: 60
-    initial: {x1: x1_op + 0.4, x2: x2_op + 0.8}
-    disturbances:
-      - {state: x1, value: 0.05, from: 20}
-      - {state: x2, value: 0.2, from: 20}
-    controller: {bounds: {f_max: 0.7}}
-  disturbances_x0b:
-    title: extra disturbances, x(0) = (0.3, -0.3)
-    figure: "3.3"
-    horizon: 60
-    initial: {x1: x1_op + 0.3, x2: x2_op - 0.3}
-    disturbances:
-      - {state: x1, value: 0.05, from: 20}
-      - {state: x2, value: 0.2, from: 20}
-    controller: {bounds: {f_max: 0.7}}
-  params_plus25:
-    title: Da, phi, B +25 % (physical change)
-    figure: "3.4"
-    horizon: 60
-    initial: {x1: x1_op + 0.4, x2: x2_op + 0.8}
-    plant: {Da: {scale: 1.25}, phi: {scale: 1.25}, B: {scale: 1.25}}
-  params_minus25:
-    title: Da, phi, B -25 % (physical change)
-    figure: "3.4"
-    horizon: 60
-    initial: {x1: x1_op + 0.4, x2: x2_op + 0.8}
-    plant: {Da: {scale: 0.75}, phi: {scale: 0.75}, B: {scale: 0.75}}
-  params_plus25_held:
-    title: Da, phi, B +25 % (operating point held)
-    figure: "3.4"
-    horizon: 60
-    initial: {x1: x1_op + 0.4, x2: x2_op + 0.8}
-    plant: {Da: {scale: 1.25}, phi: {scale: 1.25}, B: {scale: 1.25}}
-    hold_operating_point: true
-  params_minus25_held:
-    title: Da, phi, B -25 % (operating point held)
-    figure: "3.4"
-    horizon: 60
-    initial: {x1: x1_op + 0.4, x2: x2_op + 0.8}
-    plant: {Da: {scale: 0.75}, phi: {scale: 0.75}, B: {scale: 0.75}}
-    hold_operating_point: true
-  delay_minus10:
-    title: estimated delay 10 % short (0.9 theta)
-    figure: "3.5"
-    horizon: 60
-    initial: {x1: x1_op + 0.4, x2: x2_op + 0.8}
-    controller: {predictor: {delay: 0.45}}
-  delay_plus10:
-    title: estimated delay 10 % long (1.1 theta)
-    figure: "3.5"
-    horizon: 60
-    initial: {x1: x1_op + 0.4, x2: x2_op + 0.8}
-    controller: {predictor: {delay: 0.55}}
-  # The thesis beta = 0.05 leaves an offset of ~0.02 after a physical parameter change
-  # (boundary layer, no integral action); beta = 0.01 brings it under 0.01 without
-  # chattering (beta = 0.005 chatters: TV(u) > 4000). See docs/decisions.md.
-  params_plus25_beta001:
-    title: Da, phi, B +25 % (physical), beta = 0.01
-    figure: "3.4"
-    horizon: 60
-    initial: {x1: x1_op + 0.4, x2: x2_op + 0.8}
-    plant: {Da: {scale: 1.25}, phi: {scale: 1.25}, B: {scale: 1.25}}
-    controller: {beta: 0.01}
-  params_minus25_beta001:
-    title: Da, phi, B -25 % (physical), beta = 0.01
-    figure: "3.4"
-    horizon: 60
-    initial: {x1: x1_op + 0.4, x2: x2_op + 0.8}
-    plant: {Da: {scale: 0.75}, phi: {scale: 0.75}, B: {scale: 0.75}}
-    controller: {beta: 0.01}
+    title: observer poles -4, -4
+    horizon: 5
+    setpoint: {value: 0.1, at: 1}
