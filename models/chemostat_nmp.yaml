@@ -15,7 +15,7 @@
 smcgen: 1
 name: chemostat_nmp
 title: Chemostat with Monod growth and maintenance, biomass by dilution rate
-description: "Monod + Pirt maintenance; output X is non-minimum phase at D = 0.2 1/h (zero +0.163 1/h)"
+description: "Monod + Pirt maintenance; output X is non-minimum phase at D = 0.2 1/h (zero +0.1628 1/h)"
 time_unit: h
 
 parameters:        # a bacterium on glucose, within the textbook ranges (docs/models.md)
@@ -68,20 +68,27 @@ scenarios:
     horizon: 20
     initial: {X: X_op - 0.3}
   growth_rate_error:
-    title: true plant mu_max -10 % (physical change)
+    # mu_max +10 %: D = 0.185 1/h holds X_op. With mu_max -10 % the plant's highest steady
+    # biomass is 4.520 g/L < X_op: no controller can hold X_op there (docs/models.md).
+    title: true plant mu_max +10 % (physical change)
     horizon: 20
     initial: {X: X_op - 0.3}
-    plant: {e_mu: -0.1}
-  feed_substrate_drop:
-    title: feed substrate -1 g/L from t = 2 h (dS/dt -= D * 1 g/L)
+    plant: {e_mu: 0.1}
+  substrate_side_stream:
+    # +0.02 g/(L h) of substrate (1 % of the feed's substrate load at D = 0.2 1/h): the
+    # steady state with X = X_op then needs D = 0.153 1/h. A loss of substrate (the other
+    # sign) cannot be rejected: X_op is only 0.014 g/L below the highest steady biomass.
+    title: substrate side stream +0.02 g/(L h) from t = 2 h
     horizon: 20
     disturbances:
-      - {state: S, value: -0.2, from: 2.0}
+      - {state: S, value: 0.02, from: 2.0}
   # TODO(issue 11): setpoint for nonlinear schemes
   # setpoint_step:
-  #   title: biomass setpoint +0.2 g/L at t = 1 h
+  #   # downward: X_op is 0.014 g/L below the highest steady biomass; X_op - 0.1 g/L is
+  #   # the steady state at D = 0.135 1/h
+  #   title: biomass setpoint -0.1 g/L at t = 1 h
   #   horizon: 20
-  #   setpoint: {value: 0.2, at: 1.0}
+  #   setpoint: {value: -0.1, at: 1.0}
   measurement_noise:
     # one noise_std for every measured value (X and S are both in g/L)
     title: measurement noise sigma = 0.02 g/L on X and S

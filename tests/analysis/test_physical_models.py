@@ -192,7 +192,7 @@ def test_cstr_poles_zero_and_relative_degree(capsys):
     assert same_roots(cplx(obj["linearization"]["poles"]), poles, rtol=1e-6)
     assert same_roots(cplx(obj["linearization"]["zeros"]), zeros, rtol=1e-6)
     assert obj["steady_state"]["T"] == pytest.approx(x0[1], abs=1e-6)
-    assert obj["delay"] == 0.1 and obj["input_limits"] == [-20.0, 20.0]
+    assert obj["delay"] == 0.1 and obj["input_limits"] == [-30.0, 30.0]
     assert all(abs(v) < 1e-6 for v in obj["equilibrium_residuals"].values())
 
 
@@ -292,9 +292,9 @@ def test_tanks_relative_degree_three_no_zeros(capsys):
 
 @pytest.mark.parametrize("name, scenario, rhs, point, u_op, changed", [
     ("cstr_unstable", "fouling_and_kinetics", cstr_rhs, lambda: cstr_point()[0], TC_OP,
-     {**CSTR, "UA": 0.8 * CSTR["UA"], "k0": 1.1 * CSTR["k0"]}),
+     {**CSTR, "UA": 0.9 * CSTR["UA"], "k0": 1.05 * CSTR["k0"]}),
     ("chemostat_nmp", "growth_rate_error", chemo_rhs, lambda: chemo_steady(D_OP), D_OP,
-     {**CHEMO, "mu_max": 0.9 * CHEMO["mu_max"]}),
+     {**CHEMO, "mu_max": 1.1 * CHEMO["mu_max"]}),
     ("tanks_rd3", "outlet_errors", tanks_rhs, lambda: tanks_steady(Q_OP), Q_OP,
      {**TANKS, "a": (1.1 * 0.071, 0.9 * 0.057, 1.1 * 0.071)}),
 ])
