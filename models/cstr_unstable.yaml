@@ -75,9 +75,9 @@ scenarios:
     horizon: 10
     initial: {T: T_op + 2.0}
   fouling_and_kinetics:
-    # a physical change inside the design box: the plant's drift at the operating point is
-    # +15 K/min. The box's worst corner (UA -20 %, k0 +10 %, drift +31 K/min) ignites the
-    # reactor before any controller can act through the 0.1 min delay (docs/models.md).
+    # a physical change inside the design box: the plant drifts +15.7 K/min at the operating
+    # point. At the box's worst corner (UA -20 %, k0 +10 %: +31.4 K/min) full cooling from
+    # t = theta only just holds T, so a feedback controller is too late (docs/models.md).
     title: true plant UA -10 % (jacket fouling), k0 +5 % (physical change)
     horizon: 10
     plant: {e_UA: -0.1, e_k0: 0.05}
