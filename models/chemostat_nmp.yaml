@@ -82,13 +82,12 @@ scenarios:
     horizon: 20
     disturbances:
       - {state: S, value: 0.02, from: 2.0}
-  # TODO(issue 11): setpoint for nonlinear schemes
-  # setpoint_step:
-  #   # downward: X_op is 0.014 g/L below the highest steady biomass; X_op - 0.1 g/L is
-  #   # the steady state at D = 0.135 1/h
-  #   title: biomass setpoint -0.1 g/L at t = 1 h
-  #   horizon: 20
-  #   setpoint: {value: -0.1, at: 1.0}
+  setpoint_step:
+    # downward: X_op is 0.014 g/L below the highest steady biomass; X_op - 0.1 g/L is
+    # the steady state at D = 0.135 1/h
+    title: biomass setpoint -0.1 g/L at t = 1 h
+    horizon: 20
+    setpoint: {value: -0.1, at: 1.0}
   measurement_noise:
     # one noise_std for every measured value (X and S are both in g/L)
     title: measurement noise sigma = 0.02 g/L on X and S

@@ -86,11 +86,10 @@ scenarios:
     horizon: 10
     disturbances:
       - {state: T, value: 5.0, from: 2.0}
-  # TODO(issue 11): setpoint for nonlinear schemes
-  # setpoint_step:
-  #   title: reactor temperature setpoint +2 K at t = 1 min
-  #   horizon: 10
-  #   setpoint: {value: 2.0, at: 1.0}
+  setpoint_step:
+    title: reactor temperature setpoint +2 K at t = 1 min
+    horizon: 10
+    setpoint: {value: 2.0, at: 1.0}
   measurement_noise:
     # one noise_std for every measured value (per-state noise is not implemented,
     # docs/model-format.md §8): 0.02 K on T and 0.02 mol/L on C_A

@@ -84,11 +84,10 @@ scenarios:
     horizon: 600
     disturbances:
       - {state: h2, value: 0.03125, from: 100}
-  # TODO(issue 11): setpoint for nonlinear schemes
-  # setpoint_step:
-  #   title: level setpoint of tank 3 +1 cm at t = 50 s
-  #   horizon: 600
-  #   setpoint: {value: 1.0, at: 50}
+  setpoint_step:
+    title: level setpoint of tank 3 +1 cm at t = 50 s
+    horizon: 600
+    setpoint: {value: 1.0, at: 50}
   measurement_noise:
     title: level noise sigma = 0.1 cm on every tank
     horizon: 600

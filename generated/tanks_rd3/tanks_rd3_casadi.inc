@@ -31,6 +31,7 @@ extern "C" {
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
+#define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 
@@ -64,86 +65,102 @@ static const casadi_int casadi_s1[3] = {1, 1, 1};
 /* tanks_rd3_law:(i0[3],i1)->(o0[3]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13;
-  a00=arg[0]? arg[0][2] : 0;
-  a01=5.7578695039476012e-03;
-  a02=9.8491843644198216e+03;
-  a03=981.;
-  a04=arg[0]? arg[0][1] : 0;
-  a04=(a03*a04);
-  a02=(a02+a04);
-  a04=sqrt(a02);
-  a01=(a01*a04);
-  a01=(a00+a01);
-  a05=-7.1720830663206964e-03;
+  casadi_real a12, a13, a14;
+  a00=2.0926243539104231e-03;
+  a01=arg[0]? arg[0][2] : 0;
+  a00=(a00*a01);
+  a02=2.4194371696845425e-04;
+  a03=9.8491843644198216e+03;
+  a04=981.;
+  a05=arg[0]? arg[0][1] : 0;
+  a05=(a04*a05);
+  a03=(a03+a05);
+  a05=sqrt(a03);
+  a02=(a02*a05);
+  a00=(a00+a02);
+  a02=-3.0136848955719745e-04;
   a06=6.3479468359452494e+03;
-  a00=(a03*a00);
-  a00=(a06+a00);
-  a07=sqrt(a00);
-  a05=(a05*a07);
-  a01=(a01+a05);
-  a05=1.4121174958431493e+00;
+  a01=(a04*a01);
+  a01=(a06+a01);
+  a07=sqrt(a01);
+  a02=(a02*a07);
+  a00=(a00+a02);
+  a02=1.4121174958431493e+00;
   a08=-5.0000000000000000e-01;
-  a09=pow(a02,a08);
-  a05=(a05*a09);
+  a09=pow(a03,a08);
+  a02=(a02*a09);
   a10=-2.5190679079770757e-03;
-  a10=(a10*a04);
+  a10=(a10*a05);
   a11=3.1377863415153044e-03;
   a12=arg[0]? arg[0][0] : 0;
-  a03=(a03*a12);
-  a06=(a06+a03);
-  a03=sqrt(a06);
-  a11=(a11*a03);
+  a04=(a04*a12);
+  a06=(a06+a04);
+  a04=sqrt(a06);
+  a11=(a11*a04);
   a10=(a10+a11);
-  a05=(a05*a10);
-  a01=(a01+a05);
-  a05=-1.7589533720151509e+00;
-  a11=pow(a00,a08);
-  a05=(a05*a11);
+  a02=(a02*a10);
+  a00=(a00+a02);
+  a02=-1.7589533720151509e+00;
+  a11=pow(a01,a08);
+  a02=(a02*a11);
   a12=-3.5860415331603482e-03;
-  a07=(a12*a07);
-  a13=2.8789347519738006e-03;
-  a13=(a13*a04);
-  a07=(a07+a13);
-  a05=(a05*a07);
-  a01=(a01+a05);
-  if (res[0]!=0) res[0][0]=a01;
-  a01=7.7620275968590557e-02;
-  a01=(a01*a09);
+  a13=(a12*a07);
+  a14=2.8789347519738006e-03;
+  a14=(a14*a05);
+  a13=(a13+a14);
+  a02=(a02*a13);
+  a00=(a00+a02);
+  if (res[0]!=0) res[0][0]=a00;
+  a00=7.7620275968590557e-02;
+  a00=(a00*a09);
   a06=pow(a06,a08);
-  a01=(a01*a06);
-  if (res[0]!=0) res[0][1]=a01;
-  a01=3.0939169649234692e+00;
-  a01=(a01/a00);
+  a00=(a00*a06);
+  if (res[0]!=0) res[0][1]=a00;
+  a00=3.0939169649234692e+00;
+  a00=(a00/a01);
   a08=8.6276662897343158e+02;
-  a05=-1.5000000000000000e+00;
-  a00=pow(a00,a05);
-  a08=(a08*a00);
+  a02=-1.5000000000000000e+00;
+  a01=pow(a01,a02);
+  a08=(a08*a01);
+  a08=(a08*a13);
+  a00=(a00+a08);
+  a00=(a00*a13);
+  a08=-1.7448163443080358e+00;
+  a08=(a08/a03);
+  a01=-2.4838488309948978e+00;
+  a01=(a01*a09);
+  a01=(a01*a11);
+  a08=(a08+a01);
+  a01=-6.9264363171106470e+02;
+  a03=pow(a03,a02);
+  a01=(a01*a03);
+  a01=(a01*a10);
+  a08=(a08+a01);
+  a08=(a10*a08);
+  a00=(a00+a08);
+  a08=6.0245289752994391e-06;
+  a08=(a08*a05);
+  a00=(a00+a08);
+  a08=-7.5042378464256166e-06;
   a08=(a08*a07);
-  a01=(a01+a08);
-  a01=(a01*a07);
-  a07=-1.7448163443080358e+00;
-  a07=(a07/a02);
-  a08=-2.4838488309948978e+00;
+  a00=(a00+a08);
+  a08=2.1733677271205356e+00;
   a08=(a08*a09);
-  a08=(a08*a11);
-  a07=(a07+a08);
-  a08=-6.9264363171106470e+02;
-  a02=pow(a02,a05);
-  a08=(a08*a02);
-  a08=(a08*a10);
-  a07=(a07+a08);
-  a10=(a10*a07);
-  a01=(a01+a10);
-  a10=2.1733677271205356e+00;
-  a10=(a10*a09);
-  a10=(a10*a06);
+  a08=(a08*a06);
   a06=2.8571428571428570e-01;
-  a12=(a12*a03);
+  a12=(a12*a04);
   a06=(a06+a12);
-  a10=(a10*a06);
-  a01=(a01+a10);
-  if (res[0]!=0) res[0][2]=a01;
+  a08=(a08*a06);
+  a00=(a00+a08);
+  a08=1.1867339317302682e-01;
+  a08=(a08*a09);
+  a08=(a08*a10);
+  a00=(a00+a08);
+  a08=-1.4782124412780534e-01;
+  a08=(a08*a11);
+  a08=(a08*a13);
+  a00=(a00+a08);
+  if (res[0]!=0) res[0][2]=a00;
   return 0;
 }
 
@@ -418,6 +435,85 @@ CASADI_SYMBOL_EXPORT int tanks_rd3_pred_work(casadi_int *sz_arg, casadi_int* sz_
 
 CASADI_SYMBOL_EXPORT int tanks_rd3_pred_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* tanks_rd3_out:(i0[3])->(o0) */
+static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0;
+  a0=arg[0]? arg[0][2] : 0;
+  if (res[0]!=0) res[0][0]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int tanks_rd3_out(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f2(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int tanks_rd3_out_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void tanks_rd3_out_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void tanks_rd3_out_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void tanks_rd3_out_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int tanks_rd3_out_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int tanks_rd3_out_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real tanks_rd3_out_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* tanks_rd3_out_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* tanks_rd3_out_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* tanks_rd3_out_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* tanks_rd3_out_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int tanks_rd3_out_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int tanks_rd3_out_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);

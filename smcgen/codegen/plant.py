@@ -19,6 +19,7 @@ from smcgen.codegen.ctext import c_float as _f
 from smcgen.codegen.ctext import casadi_static
 from smcgen.codegen.ctext import template as _template
 from smcgen.ir import ControllerLaw
+from smcgen.schemes import get_scheme
 from smcgen.version import __version__
 
 __all__ = ["generate_runner", "generate_matrix_runner", "MAX_DISTURBANCES"]
@@ -37,11 +38,16 @@ def _measurement(law: ControllerLaw, n: int) -> dict:
                 "SETPOINT": f"{law.name}_set_setpoint(&s, YOP + sp_value);"}
     xop = ", ".join(_f(v) for v in law.arrays["XOP"])
     idx = ", ".join(str(int(v)) for v in law.arrays["MEAS_IDX"])
+    tracks = get_scheme(law.scheme).tracks_setpoint
+    yop = _f(law.constants.get("YOP", 0.0))
     return {"MEASURE_DECL": f"static const double XOP[NX] = {{{xop}}};\n"
-                            f"static const int MEAS_IDX[NY] = {{{idx}}};",
+                            f"static const int MEAS_IDX[NY] = {{{idx}}};"
+                            + (f"\n#define YOUT_OP {yop}  /* the output at the operating point */"
+                               if tracks else ""),
             "MEASURE": "        for (i = 0; i < NY; ++i)\n"
                        "            y[i] = XOP[MEAS_IDX[i]] + x[MEAS_IDX[i]] + ypert[k * NY + i];",
-            "SETPOINT": "/* a regulator: no setpoint (run_scenario refuses one) */"}
+            "SETPOINT": (f"{law.name}_set_setpoint(&s, YOUT_OP + sp_value);" if tracks else
+                         "/* a regulator: no setpoint (run_scenario refuses one) */")}
 
 
 def generate_runner(law: ControllerLaw, pm) -> dict:
