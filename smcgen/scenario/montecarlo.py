@@ -50,19 +50,17 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from smcgen.errors import ModelError, SynthesisError
+from smcgen.sim.metrics import DIVERGENCE_FACTOR, SETTLED_DWELL  # noqa: F401 (re-exported)
 
 __all__ = ["MonteCarloSpec", "MonteCarloResult", "run_montecarlo", "default_scenario",
-           "METRICS", "TRAJECTORY_POINTS"]
+           "METRICS", "TRAJECTORY_POINTS", "DIVERGENCE_FACTOR", "SETTLED_DWELL"]
 
-#: Metrics recorded per sample (docs/model-format.md §8 names; final_error as |e(T)|).
+#: Metrics recorded per sample (docs/model-format.md §8 names; final_error as |e(T)|;
+#: left_region_time of the whole process, docs/json-outputs.md).
 METRICS = ("iae", "ise", "settling_time", "overshoot", "tv_u", "max_abs_u", "saturated_time",
-           "final_abs_error")
+           "final_abs_error", "left_region_time")
 #: Points of the output trajectory kept per sample (for the envelope plot).
 TRAJECTORY_POINTS = 400
-#: Output excursion, in multiples of the initial error or step, taken as divergence.
-DIVERGENCE_FACTOR = 10.0
-#: Fraction of the horizon at its end that a settled output must spend inside the band.
-SETTLED_DWELL = 0.1
 
 
 @dataclass(frozen=True)
@@ -416,10 +414,14 @@ class _Plan:
         return getattr(self, f"_run_{self.kind}")(draw, meas)
 
     def metrics(self, res) -> dict:
-        from smcgen.sim.metrics import metrics
+        from smcgen.scenario.run import process_of
+        from smcgen.sim.metrics import metrics, process_metrics
         from smcgen.sim.tf_matrix import matrix_metrics
         met = matrix_metrics(res) if self.kind == "matrix" else metrics(res)
         met["final_abs_error"] = abs(float(met["final_error"]))
+        if not hasattr(self, "process"):
+            self.process = process_of(self.model)
+        met.update(process_metrics(res, self.process))
         return met
 
 
@@ -434,25 +436,24 @@ def _decimate(res, idx):
 def _classify(res, met) -> tuple[bool, bool]:
     """(settled, diverged); for a transfer matrix the settling time is replaced by that of
     the worst loop against 2 % of the largest step or initial error of any loop (a loop
-    without its own step has no band of its own)."""
-    from smcgen.sim.metrics import settled_within
+    without its own step has no band of its own). Settled also needs the whole process:
+    finite states that never left their region (``met`` has the whole-process metrics of
+    :func:`~smcgen.sim.metrics.process_metrics`)."""
+    from smcgen.sim.metrics import output_outcome, settled_within
     e = np.asarray(res.y, float) - np.asarray(res.r, float)
     e = e.reshape(len(e), -1)
     if not np.all(np.isfinite(e)):
         met["settling_time"] = None
         return False, True
-    r = np.asarray(res.r, float).reshape(len(e), -1)
-    step = float(np.max(np.abs(np.diff(r, axis=0)))) if len(e) > 1 else 0.0
-    ref = max(step, float(np.max(np.abs(e[0]))), 1e-12)
-    diverged = bool(np.max(np.abs(e)) > DIVERGENCE_FACTOR * ref)
     if e.shape[1] > 1:
+        r = np.asarray(res.r, float).reshape(len(e), -1)
+        step = float(np.max(np.abs(np.diff(r, axis=0)))) if len(e) > 1 else 0.0
+        ref = max(step, float(np.max(np.abs(e[0]))), 1e-12)
         met["settling_time"] = settled_within(np.asarray(res.t), np.max(np.abs(e), axis=1),
                                               0.02 * ref)
-    t_end = float(np.asarray(res.t)[-1])
-    ts = met["settling_time"]
-    # in the band for at least the last SETTLED_DWELL of the horizon: a limit cycle that
-    # happens to cross zero at the last sample has not settled
-    return (ts is not None and ts <= (1 - SETTLED_DWELL) * t_end and not diverged), diverged
+    out_ok, diverged = output_outcome(res, met["settling_time"])
+    whole = met.get("_states_finite", True) and not met.get("left_region_time")
+    return bool(out_ok and whole), diverged
 
 
 def run_montecarlo(model, scenario: str | None = None, spec: MonteCarloSpec | None = None,
@@ -592,9 +593,15 @@ def _outcome(metrics: dict, settled: np.ndarray, diverged: np.ndarray) -> dict:
     (settling time over the settled draws) of one controller over the draws."""
     n = len(settled)
     k = int(settled.sum())
+    lrt = metrics["left_region_time"]
+    # a sample whose states are not finite has no left_region_time: counted as having left
+    left = ~(np.isfinite(lrt) & (lrt == 0))
+    finite = lrt[np.isfinite(lrt)]
     return {"settled": k, "settled_fraction": k / n,
             "settled_fraction_ci95": list(wilson_interval(k, n)),
             "diverged": int(diverged.sum()),
+            "left_region": int(left.sum()), "left_region_fraction": float(left.sum()) / n,
+            "worst_left_region_time": float(finite.max()) if len(finite) else None,
             "metrics": {key: _pct(v if key != "settling_time" else v[settled])
                         for key, v in metrics.items()}}
 

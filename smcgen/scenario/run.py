@@ -18,8 +18,9 @@ from smcgen.errors import SynthesisError
 from smcgen.pipeline import analyze, compile, load_model, synthesize
 from smcgen.schemes import get_scheme
 
-__all__ = ["controller_dir", "compile_runner", "check_plant_steps", "run_scenario", "simulate",
-           "fastest_rate", "matrix_plant", "matrix_setpoint", "scenario_setpoint"]
+__all__ = ["process_of", "controller_dir", "compile_runner", "check_plant_steps",
+           "run_scenario", "simulate", "fastest_rate", "matrix_plant", "matrix_setpoint",
+           "scenario_setpoint"]
 
 
 def fastest_rate(model) -> float:
@@ -63,6 +64,32 @@ def _finite_metrics(met: dict, name: str, label: str, warnings: list) -> dict:
     if isinstance(out.get("per_loop"), list):
         out["per_loop"] = [_finite_metrics(m, name, label, []) for m in out["per_loop"]]
     return out
+
+
+def process_of(model):
+    """What the whole-process metrics read of a run of ``model``
+    (:class:`~smcgen.sim.metrics.Process`): the states, their operating point and the
+    ``region`` of a state-space model; the output(s) ``y`` (``y1``, ``y2``, ... of a
+    transfer matrix) of a transfer-function model, which has no physical states."""
+    from smcgen.sim.metrics import Process
+    ss = model.state_space
+    if ss is None:
+        n = len(model.transfer)
+        return Process(("y",) if n == 1 else tuple(f"y{i + 1}" for i in range(n)),
+                       outputs=True)
+    return Process(tuple(ss.states), tuple(float(ss.operating_point[s]) for s in ss.states),
+                   dict(model.region), float(ss.operating_point[ss.input]))
+
+
+def _judged(res, met: dict, process, model, name: str, label: str, warnings: list) -> dict:
+    """``met`` with the whole-process metrics, ``settled`` and the ``verdict`` sentence; a
+    state that left its region is also a warning (the output alone is no success)."""
+    from smcgen.sim.metrics import verdict, whole_process
+    met = whole_process(res, met, process)
+    met["verdict"] = verdict(res, met, process, model.time_unit)
+    if met["left_region_time"] > 0:
+        warnings.append(f"scenario {name}: {label}: {met['verdict']}")
+    return met
 
 
 def check_plant_steps(model, name: str, ts: float, horizon: float, rate: float) -> None:
@@ -191,8 +218,9 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
                               fastest_rate=rate, u_limits=tuple(settings["input_limits"]),
                               setpoint=float(value), setpoint_at=float(at),
                               record_observer=observed)
-    warnings = []
-    met = metrics(res)
+    warnings: list = []
+    process = process_of(model)
+    met = _judged(res, metrics(res), process, model, name, "the closed loop", warnings)
     met["final_abs_error"] = float(np.abs(res.y[-1] - res.r[-1]))
     met = _finite_metrics(met, name, "the closed loop", warnings)
     baselines = {}
@@ -203,7 +231,8 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
             bres = run_closed_loop(plant, base, ts, horizon, measurement=sc.get("measurement"),
                                    fastest_rate=rate, u_limits=tuple(settings["input_limits"]),
                                    setpoint=float(value), setpoint_at=float(at))
-            baselines[label] = (bres, _finite_metrics(metrics(bres), name, label, warnings))
+            bmet = _judged(bres, metrics(bres), process, model, name, label, warnings)
+            baselines[label] = (bres, _finite_metrics(bmet, name, label, warnings))
     settings["baselines"] = baselines
     seom_info = settings.get("seom") or {}
     for key, what in (("margin_lost_time", "the SEOM's b_min margin is lost"),
@@ -242,16 +271,19 @@ def _matrix_scenario(model, name, sc, out_dir, controller):
     else:
         res = run_matrix_loop(plant, ctrl, ts, horizon, setpoint=spv, setpoint_at=at,
                               u_limits=limits, measurement=sc.get("measurement"))
-    warnings = []
-    met = _finite_metrics(matrix_metrics(res), name, "the closed loop", warnings)
+    warnings: list = []
+    process = process_of(model)
+    met = _finite_metrics(_judged(res, matrix_metrics(res), process, model, name,
+                                  "the closed loop", warnings), name, "the closed loop",
+                          warnings)
     baselines = {}
     for bname in sc.get("compare") or []:
         from smcgen.synthesis.baselines import make_matrix_baseline
         base = make_matrix_baseline(bname, model, ts, limits)
         bres = run_matrix_loop(plant, base, ts, horizon, setpoint=spv, setpoint_at=at,
                                u_limits=limits, measurement=sc.get("measurement"))
-        baselines[bname] = (bres, _finite_metrics(matrix_metrics(bres), name, bname,
-                                                  warnings))
+        bmet = _judged(bres, matrix_metrics(bres), process, model, name, bname, warnings)
+        baselines[bname] = (bres, _finite_metrics(bmet, name, bname, warnings))
     settings["baselines"] = baselines
     settings["warnings"] = warnings
     return res, met, settings
@@ -339,9 +371,10 @@ def _open_loop(model, name: str, sc):
             extra[f"y_s (λ_s = {lam:g})"] = res.y + d * np.exp(-float(lam) * res.t)
     from dataclasses import replace
     res = replace(res, extra=extra)
-    met = metrics(res)
-    met["final_abs_error"] = float(abs(res.y[-1]))
     warnings: list = []
+    met = _judged(res, metrics(res), process_of(model), model, name, "the open-loop plant",
+                  warnings)
+    met["final_abs_error"] = float(abs(res.y[-1]))
     met = _finite_metrics(met, name, "the open-loop plant", warnings)
     return res, met, {"scheme": "open_loop", "sample_time": ts, "input_limits": list(limits),
                       "warnings": warnings}

@@ -43,9 +43,13 @@ def montecarlo_markdown(res) -> str:
     lo, hi = s["settled_fraction_ci95"]
     lines = [f"# {_line(res.title)}: Monte Carlo of scenario `{_line(res.scenario)}`", "",
              f"{s['samples']} samples, seed {s['seed']}, engine: {s['engine']}. "
-             f"Settled (in the 2 % band for at least the last 10 % of the horizon): "
+             f"Settled (in the 2 % band for at least the last 10 % of the horizon, states "
+             f"finite and never outside their region): "
              f"**{s['settled']} of {s['samples']}** ({percent(s['settled_fraction'])} %, 95 % "
-             f"interval {percent(lo)}–{percent(hi)} %); diverged: {s['diverged']}.", "",
+             f"interval {percent(lo)}–{percent(hi)} %); diverged: {s['diverged']}; "
+             f"left the region (a state outside its region at some time, so not settled): "
+             f"{s['left_region']} ({percent(s['left_region_fraction'])} %), longest time "
+             f"outside {_g(s['worst_left_region_time'])} {_line(res.time_unit)}.", "",
              "| drawn | low | high | centre | Spearman ρ with IAE |",
              "|---|---|---|---|---|"]
     for nm, d in s["drawn"].items():
@@ -60,14 +64,17 @@ def montecarlo_markdown(res) -> str:
                                                    ("min", "p5", "median", "p95", "max")) + " |")
     if s.get("baselines"):
         lines += ["", "Baselines on the same draws:", "",
-                  "| controller | settled | median IAE | 95 % IAE | controller's IAE lower |",
-                  "|---|---|---|---|---|",
+                  "| controller | settled | left region | longest outside | median IAE | "
+                  "95 % IAE | controller's IAE lower |",
+                  "|---|---|---|---|---|---|---|",
                   f"| smcgen controller ({s['engine']}) | {s['settled']} | "
+                  f"{s['left_region']} | {_g(s['worst_left_region_time'])} | "
                   f"{_g((s['metrics']['iae'] or {}).get('median'))} | "
                   f"{_g((s['metrics']['iae'] or {}).get('p95'))} | — |"]
         for label, b in s["baselines"].items():
             q = b["metrics"]["iae"] or {}
-            lines.append(f"| {label} | {b['settled']} | {_g(q.get('median'))} | "
+            lines.append(f"| {label} | {b['settled']} | {b['left_region']} | "
+                         f"{_g(b['worst_left_region_time'])} | {_g(q.get('median'))} | "
                          f"{_g(q.get('p95'))} | {percent(b['controller_lower_iae_fraction'])} % |")
     w = s["worst"]
     lines += ["", f"Worst sample (largest IAE): #{w['sample']}, IAE {_g(w['iae'])}, "

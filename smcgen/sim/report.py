@@ -18,10 +18,19 @@ from smcgen.files import Staged, unique_filenames
 from smcgen.schemes import Status
 from smcgen.sim.plots import scenario_png
 
-__all__ = ["report_json", "metrics_markdown", "figure_files", "write_report", "METRIC_KEYS"]
+__all__ = ["report_json", "metrics_markdown", "figure_files", "write_report", "METRIC_KEYS",
+           "PROCESS_KEYS"]
 
 METRIC_KEYS = ("iae", "ise", "settling_time", "overshoot", "tv_u", "max_abs_u",
                "saturated_time", "final_error")
+#: Whole-process metrics (docs/json-outputs.md), after METRIC_KEYS in every entry.
+PROCESS_KEYS = ("settled", "left_region_time", "input_final", "states")
+
+
+def _entry(met: dict) -> dict:
+    """The metrics of one controller as in the JSON: METRIC_KEYS, then the whole-process
+    keys the run has (a run built by hand may have only METRIC_KEYS)."""
+    return {k: met[k] for k in METRIC_KEYS} | {k: met[k] for k in PROCESS_KEYS if k in met}
 
 
 def report_json(results: dict) -> dict:
@@ -29,11 +38,14 @@ def report_json(results: dict) -> dict:
     (docs/model-format.md §8)."""
     out = {}
     for name, (_, met, settings) in results.items():
-        entry = {"controller": {k: met[k] for k in METRIC_KEYS} | {
+        entry = {"controller": _entry(met) | {
             "status_flags": met["status_flags"]}, "status_flags": met["status_flags"],
             "scheme": settings.get("scheme")}
+        if "verdict" in met:
+            entry["verdict"] = met["verdict"]
         for bname, (_, bmet) in (settings.get("baselines") or {}).items():
-            entry[bname] = {k: bmet[k] for k in METRIC_KEYS}
+            entry[bname] = _entry(bmet) | ({"verdict": bmet["verdict"]} if "verdict" in bmet
+                                           else {})
         out[name] = entry
     return {"scenarios": out}
 
@@ -51,21 +63,65 @@ def _cell(text) -> str:
     return " ".join(str(text).split()).replace("|", "\\|")
 
 
+def _settled(v) -> str:
+    return "—" if v is None else ("yes" if v else "no")
+
+
+def _input_final(v) -> str:
+    if isinstance(v, list):
+        return ", ".join(_fmt(x) for x in v)
+    return _fmt(v)
+
+
+def _process_cells(met: dict) -> list:
+    return [_settled(met.get("settled")), _fmt(met.get("left_region_time")),
+            _input_final(met.get("input_final"))]
+
+
+def _range(d: dict) -> str:
+    return (f"{_fmt(d['min'])} … {_fmt(d['max'])} (end {_fmt(d['final'])})"
+            if d else "—")
+
+
 def metrics_markdown(title: str, results: dict, scenarios) -> str:
-    cols = ["scenario", "figure", *METRIC_KEYS, "status_flags"]
+    cols = ["scenario", "figure", *METRIC_KEYS, "status_flags", "settled", "left_region_time",
+            "input_final"]
     lines = [f"# {' '.join(str(title).split())}: closed-loop metrics", "",
              "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    names: list = []
     for name, (_, met, settings) in results.items():
         fig = scenarios[name].get("figure") or ""
         row = [_cell(name), _cell(fig), *(_fmt(met[k]) for k in METRIC_KEYS),
-               str(met["status_flags"])]
+               str(met["status_flags"]), *_process_cells(met)]
         lines.append("| " + " | ".join(row) + " |")
         for bname, (_, bmet) in (settings.get("baselines") or {}).items():
-            row = [f"↳ {_cell(bname)}", ""] + [_fmt(bmet[k]) for k in METRIC_KEYS] + ["—"]
+            row = ([f"↳ {_cell(bname)}", ""] + [_fmt(bmet[k]) for k in METRIC_KEYS] + ["—"]
+                   + _process_cells(bmet))
             lines.append("| " + " | ".join(row) + " |")
+        for n in met.get("states") or {}:
+            if n not in names:
+                names.append(n)
     lines += ["", "iae, ise: integral of |e|, e²; settling_time: within 2 % of the initial error "
               "for the rest of the horizon (— if never); tv_u: total variation of u "
-              f"(chattering); u in deviation units; status_flags: {Status.describe()}."]
+              f"(chattering); u in deviation units; status_flags: {Status.describe()}; "
+              "settled: the output settled (in its band for the last 10 % of the horizon) "
+              "and no state left its region; left_region_time: time with any state outside "
+              "its region (0 without a region); input_final in absolute units."]
+    if names:
+        lines += ["", "State ranges (min … max, end value; absolute units):", "",
+                  "| scenario | " + " | ".join(_cell(n) for n in names) + " |",
+                  "|" + "---|" * (len(names) + 1)]
+        for name, (_, met, settings) in results.items():
+            runs = [(_cell(name), met)] + [(f"↳ {_cell(b)}", bm) for b, (_, bm) in
+                                           (settings.get("baselines") or {}).items()]
+            for label, m in runs:
+                st = m.get("states") or {}
+                lines.append(f"| {label} | " + " | ".join(_range(st.get(n, {})) for n in names)
+                             + " |")
+    verdicts = [(name, met["verdict"]) for name, (_, met, _) in results.items()
+                if "verdict" in met]
+    if verdicts:
+        lines += ["", "Verdicts:", ""] + [f"- {_cell(n)}: {_cell(v)}" for n, v in verdicts]
     return "\n".join(lines) + "\n"
 
 
