@@ -99,7 +99,9 @@ SCENARIO = _obj({
         _obj({"transfer_functions": {"type": "array", "items": TRANSFER_FUNCTION},
               "value": _num, "from": _nonneg}, ("transfer_functions",)),
     ]}},
-    "measurement": _obj({"offset": _num, "from": _nonneg, "noise_std": _nonneg,
+    # noise_std: one number for every measured state, or {STATE: number} per state
+    "measurement": _obj({"offset": _num, "from": _nonneg,
+                         "noise_std": {"oneOf": [_nonneg, _map(_nonneg)]},
                          "seed": {"type": "integer", "minimum": 0}}),
     "hold_operating_point": {"type": "boolean"},
     "controller": {"type": "object"},

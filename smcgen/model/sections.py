@@ -165,6 +165,20 @@ def _check_seom(ctx: Context, states: list, seom: dict, path: tuple, own: dict) 
                             f"zeros of y_e ({len(states)} states); give one per zero")
 
 
+def _check_noise(ctx: Context, data: dict, states: list, noise: dict, path: tuple) -> None:
+    """Per-state measurement noise ``{STATE: std}`` names measured states of a state-space
+    model (a transfer-function model measures its output: one number)."""
+    if "dynamics" not in data:
+        raise ctx.error(path, "noise per state needs a state-space model; a transfer-function "
+                        "model measures its output(s): give noise_std as one number")
+    measured = list(data.get("measured", states))
+    for k in noise:
+        if k not in measured:
+            what = "a state but not measured" if k in states else "not a state"
+            raise ctx.error(path + (k,), f"'{k}' is {what}; noise_std names measured "
+                            f"states: {', '.join(measured)}", at_key=True)
+
+
 def check_references(ctx: Context, data: dict, states: list, params: dict, uncertain: dict):
     ctrl = data.get("controller") or {}
     obs = ctrl.get("observer") or {}
@@ -192,6 +206,9 @@ def check_references(ctx: Context, data: dict, states: list, params: dict, uncer
                 raise ctx.error(base + ("plant", k), f"'{k}' is not a parameter; plant "
                                                      "overrides name parameters, uncertain "
                                                      "parameters or 'delay'", at_key=True)
+        noise = (sc.get("measurement") or {}).get("noise_std")
+        if isinstance(noise, dict):
+            _check_noise(ctx, data, states, noise, base + ("measurement", "noise_std"))
         for i, d in enumerate(sc.get("disturbances", []) or []):
             if "state" in d and d["state"] not in states and "dynamics" in data:
                 raise ctx.error(base + ("disturbances", i, "state"),

@@ -169,6 +169,9 @@ class _Plan:
         if spec.compare and not sc.get("compare"):
             self._setup_baselines(None)               # the error, before any build
         self._compile(overrides, out_dir)
+        from smcgen.scenario.plant import measurement_for
+        # per-state noise in the order of the values the controller reads
+        self.measurement = measurement_for(model, self.measurement, self.measured)
         self.baselines = {}
         if spec.compare:
             self._setup_baselines(list(sc["compare"]))

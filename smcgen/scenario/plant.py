@@ -23,7 +23,7 @@ from smcgen.ir import ProcessModel
 
 __all__ = ["PlantFunctions", "plant_for_scenario", "transfer_function_plant", "plant_model",
            "scenario_parameters", "transfer_function_plant_model",
-           "transfer_function_parameters"]
+           "transfer_function_parameters", "measurement_for"]
 
 
 @dataclass(frozen=True)
@@ -216,3 +216,21 @@ def scenario_parameters(model: ProcessModel, pm: PlantModel, scenario) -> tuple:
     else:
         shift = np.zeros(len(pm.x))
     return p, shift
+
+
+def measurement_for(model: ProcessModel, measurement, measured) -> dict | None:
+    """A scenario's ``measurement`` section with a per-state ``noise_std: {STATE: std}``
+    turned into one standard deviation per value the controller reads, in its ``y[]``
+    order ``measured`` (a state missing from the mapping gets none). A controller that
+    reads the output (``measured == ["y"]``, the chapter 2 schemes) gets the noise of
+    the state the output is, when it is one. A single number is left as it is: every
+    measured value (docs/model-format.md §4)."""
+    if not measurement or not isinstance(measurement.get("noise_std"), Mapping):
+        return measurement
+    noise = measurement["noise_std"]
+    names = list(measured)
+    ss = model.state_space
+    if names == ["y"] and ss is not None:
+        by_symbol = {str(x): s for x, s in zip(ss.x, ss.states)}
+        names = [by_symbol.get(str(ss.h), "")]
+    return {**measurement, "noise_std": [float(noise.get(n, 0.0)) for n in names]}

@@ -202,6 +202,8 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
         raise SynthesisError(f"scenario {name}: setpoint changes are not supported by "
                              f"{settings['scheme']} (a regulator); remove 'setpoint'")
     plant = plant_for_scenario(model, sc, measured)
+    from smcgen.scenario.plant import measurement_for
+    meas = measurement_for(model, sc.get("measurement"), measured)
     rate = fastest_rate(model)
     ts, horizon = float(settings["sample_time"]), float(sc["horizon"])
     observed = settings.get("observer") is not None
@@ -210,11 +212,11 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
         p, shift = scenario_parameters(model, plant_model(model), sc)
         res = runner.run(x0=plant.x0, p=p, shift=shift, ts=ts, horizon=horizon,
                          delay=plant.delay, disturbances=plant.disturbances,
-                         measurement=sc.get("measurement"), fastest_rate=rate,
+                         measurement=meas, fastest_rate=rate,
                          u_limits=tuple(settings["input_limits"]), record_observer=observed,
                          setpoint=float(value), setpoint_at=float(at))
     else:
-        res = run_closed_loop(plant, ctrl, ts, horizon, measurement=sc.get("measurement"),
+        res = run_closed_loop(plant, ctrl, ts, horizon, measurement=meas,
                               fastest_rate=rate, u_limits=tuple(settings["input_limits"]),
                               setpoint=float(value), setpoint_at=float(at),
                               record_observer=observed)
@@ -228,7 +230,7 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
         from smcgen.synthesis.baselines import make_baselines
         for label, base in make_baselines(bname, model, ts, tuple(settings["input_limits"]),
                                           plant.output_op, plant.input_op).items():
-            bres = run_closed_loop(plant, base, ts, horizon, measurement=sc.get("measurement"),
+            bres = run_closed_loop(plant, base, ts, horizon, measurement=meas,
                                    fastest_rate=rate, u_limits=tuple(settings["input_limits"]),
                                    setpoint=float(value), setpoint_at=float(at))
             bmet = _judged(bres, metrics(bres), process, model, name, label, warnings)

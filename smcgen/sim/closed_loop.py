@@ -74,16 +74,28 @@ def rk4_interval(rhs, x, u, t0, t1, d, hmax):
 
 
 def measurement_perturbation(t, ny: int, measurement) -> np.ndarray:
-    """Offset (from its start time) plus seeded Gaussian noise, one row per sample."""
+    """Offset (from its start time) plus seeded Gaussian noise, one row per sample.
+
+    ``noise_std`` is one standard deviation for every measured value, or a sequence of
+    ``ny``, one per measured value in the controller's ``y[]`` order (a scenario's per-state
+    ``{STATE: std}``, ordered by :func:`smcgen.scenario.plant.measurement_for`).
+    """
     meas = measurement or {}
     pert = np.zeros((len(t), ny))
     offset = float(meas.get("offset", 0.0))
     if offset:
         pert[t >= float(meas.get("from", 0.0)) - 1e-12] += offset
-    noise = float(meas.get("noise_std", 0.0))
-    if noise:
+    noise = meas.get("noise_std", 0.0)
+    if np.ndim(noise):
+        std = np.asarray(noise, float)
+        if std.shape != (ny,):
+            raise ValueError(f"noise_std has {std.size} values for {ny} measured values")
+        if np.any(std):
+            rng = np.random.default_rng(meas.get("seed", 0))
+            pert += rng.normal(0.0, 1.0, size=(len(t), ny)) * std[None, :]
+    elif float(noise):
         rng = np.random.default_rng(meas.get("seed", 0))
-        pert += rng.normal(0.0, noise, size=(len(t), ny))
+        pert += rng.normal(0.0, float(noise), size=(len(t), ny))
     return pert
 
 
