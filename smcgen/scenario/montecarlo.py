@@ -168,7 +168,9 @@ class _Plan:
             check_plant_steps(model, name, float(ts), self.horizon, self.rate)
         if spec.compare and not sc.get("compare"):
             self._setup_baselines(None)               # the error, before any build
-        self._compile(overrides, out_dir)
+        from smcgen.scenario.run import scenario_errors
+        with scenario_errors(model, name, sc):
+            self._compile(overrides, out_dir)
         from smcgen.scenario.plant import measurement_for
         # per-state noise in the order of the values the controller reads
         self.measurement = measurement_for(model, self.measurement, self.measured)
@@ -396,17 +398,21 @@ class _Plan:
             raise ModelError(f"scenario '{self.name}' has no 'compare:' list; add the "
                              "baselines to run beside the controller (docs/model-format.md §4)",
                              None, self.model.source)
+        from smcgen.scenario.run import scenario_errors
         if self.kind == "matrix":
             from smcgen.synthesis.baselines import make_matrix_baseline
-            for nm in names:
-                self.baselines[nm] = make_matrix_baseline(nm, self.model, self.ts, self.limits)
+            for i, nm in enumerate(names):
+                with scenario_errors(self.model, self.name, self.sc, f"compare[{i}]"):
+                    self.baselines[nm] = make_matrix_baseline(nm, self.model, self.ts,
+                                                              self.limits)
             return
         from smcgen.synthesis.baselines import make_baselines
         y_op, u_op = ((self.plant.output_op, self.plant.input_op) if self.kind == "state"
                       else (0.0, 0.0))
-        for nm in names:
-            self.baselines.update(make_baselines(nm, self.model, self.ts, self.limits, y_op,
-                                                 u_op))
+        for i, nm in enumerate(names):
+            with scenario_errors(self.model, self.name, self.sc, f"compare[{i}]"):
+                self.baselines.update(make_baselines(nm, self.model, self.ts, self.limits,
+                                                     y_op, u_op))
 
     def run_baselines(self, draw, meas) -> dict:
         """{label: SimResult} of every baseline on the drawn plant (Python loop)."""

@@ -12,13 +12,16 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import re
+from collections.abc import Mapping
+from contextlib import contextmanager
 from pathlib import Path
 
 from smcgen.errors import SynthesisError
 from smcgen.pipeline import analyze, compile, load_model, synthesize
 from smcgen.schemes import get_scheme
 
-__all__ = ["process_of", "controller_dir", "compile_runner", "check_plant_steps",
+__all__ = ["process_of", "scenario_errors", "controller_dir", "compile_runner", "check_plant_steps",
            "run_scenario", "simulate", "fastest_rate", "matrix_plant", "matrix_setpoint",
            "scenario_setpoint"]
 
@@ -90,6 +93,54 @@ def _judged(res, met: dict, process, model, name: str, label: str, warnings: lis
     if met["left_region_time"] > 0:
         warnings.append(f"scenario {name}: {label}: {met['verdict']}")
     return met
+
+
+def _override_paths(node, prefix=()):
+    """Every key path of a controller override (mappings only; lists are leaves)."""
+    for k, v in node.items():
+        yield prefix + (k,)
+        if isinstance(v, Mapping):
+            yield from _override_paths(v, prefix + (k,))
+
+
+def _blamed_key(overrides, message: str) -> tuple:
+    """The override key a synthesis message names (``predictor.delay``, ``b_min``), the
+    most specific first; ``()`` when it names none of them."""
+    best, score = (), (0, 0)
+    for path in _override_paths(overrides):
+        dotted = ".".join(str(p) for p in path)
+        for text, weight in ((dotted, 2), (str(path[-1]), 1)):
+            if re.search(rf"(?<![\w.]){re.escape(text)}(?![\w])", message):
+                if (weight, len(path)) > score:
+                    best, score = path, (weight, len(path))
+    return best
+
+
+@contextmanager
+def scenario_errors(model, name: str, sc, key: str | None = None):
+    """Re-raise a synthesis or code-generation error of a scenario's controller override
+    with the scenario's name and the override's ``file:line`` (the key the message names
+    when it names one), instead of the model's ``controller`` section. With ``key`` (e.g.
+    ``compare[0]``) the error is that scenario key's, located at it."""
+    from smcgen.errors import CodegenError
+    try:
+        yield
+    except (SynthesisError, CodegenError) as exc:
+        inner = exc.__cause__ if isinstance(exc.__cause__, type(exc)) else exc
+        if key is not None:
+            dotted = f"scenarios.{name}.{key}"
+            raise type(exc)(f"{model.where(dotted)}: {dotted}: scenario {name}: "
+                            f"{inner}") from exc
+        overrides = sc.get("controller")
+        if not overrides:
+            raise
+        blamed = _blamed_key(overrides, str(inner))
+        dotted = ".".join(["scenarios", name, "controller", *map(str, blamed)])
+        stage = "synthesis" if isinstance(exc, SynthesisError) else "codegen"
+        what = ("" if blamed else " (the model's controller section merged with this "
+                "override)")
+        raise type(exc)(f"stage {stage} ({model.where(dotted)}): {dotted}: scenario {name}, "
+                        f"controller override{what}: {inner}") from exc
 
 
 def check_plant_steps(model, name: str, ts: float, horizon: float, rate: float) -> None:
@@ -182,21 +233,22 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
     runner = None
     if controller == "runner" and not runner_covers(model, sc):
         controller = "compiled"
-    if controller == "reference":
-        from smcgen.runtime.reference import make_reference
-        law = synthesize(model, overrides)
-        ctrl = make_reference(law)
-        settings = dict(law.settings)
-        measured = list(law.measured)
-    elif controller == "runner":
-        ctrl, runner = compile_runner(model, controller_dir(out_dir, model.name, overrides),
-                                      overrides)
-        settings = dict(ctrl.manifest["settings"])
-        measured = list(ctrl.manifest["measured"])
-    else:
-        ctrl = compile(model, controller_dir(out_dir, model.name, overrides), overrides)
-        settings = dict(ctrl.manifest["settings"])
-        measured = list(ctrl.manifest["measured"])
+    with scenario_errors(model, name, sc):
+        if controller == "reference":
+            from smcgen.runtime.reference import make_reference
+            law = synthesize(model, overrides)
+            ctrl = make_reference(law)
+            settings = dict(law.settings)
+            measured = list(law.measured)
+        elif controller == "runner":
+            ctrl, runner = compile_runner(model, controller_dir(out_dir, model.name,
+                                                                overrides), overrides)
+            settings = dict(ctrl.manifest["settings"])
+            measured = list(ctrl.manifest["measured"])
+        else:
+            ctrl = compile(model, controller_dir(out_dir, model.name, overrides), overrides)
+            settings = dict(ctrl.manifest["settings"])
+            measured = list(ctrl.manifest["measured"])
     value, at = scenario_setpoint(sc)
     if value != 0.0 and not get_scheme(settings["scheme"]).tracks_setpoint:
         raise SynthesisError(f"scenario {name}: setpoint changes are not supported by "
@@ -226,10 +278,12 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
     met["final_abs_error"] = float(np.abs(res.y[-1] - res.r[-1]))
     met = _finite_metrics(met, name, "the closed loop", warnings)
     baselines = {}
-    for bname in sc.get("compare") or []:
+    for i, bname in enumerate(sc.get("compare") or []):
         from smcgen.synthesis.baselines import make_baselines
-        for label, base in make_baselines(bname, model, ts, tuple(settings["input_limits"]),
-                                          plant.output_op, plant.input_op).items():
+        with scenario_errors(model, name, sc, f"compare[{i}]"):
+            made = make_baselines(bname, model, ts, tuple(settings["input_limits"]),
+                                  plant.output_op, plant.input_op)
+        for label, base in made.items():
             bres = run_closed_loop(plant, base, ts, horizon, measurement=meas,
                                    fastest_rate=rate, u_limits=tuple(settings["input_limits"]),
                                    setpoint=float(value), setpoint_at=float(at))
@@ -252,17 +306,18 @@ def _matrix_scenario(model, name, sc, out_dir, controller):
     from smcgen.sim.tf_matrix import matrix_metrics, run_matrix_loop
     overrides = sc.get("controller") or None
     runner = None
-    if controller == "reference":
-        from smcgen.runtime.reference import make_reference
-        law = synthesize(model, overrides)
-        ctrl, settings = make_reference(law), dict(law.settings)
-    elif controller == "runner":
-        ctrl, runner = compile_runner(model, controller_dir(out_dir, model.name, overrides),
-                                      overrides)
-        settings = dict(ctrl.manifest["settings"])
-    else:
-        ctrl = compile(model, controller_dir(out_dir, model.name, overrides), overrides)
-        settings = dict(ctrl.manifest["settings"])
+    with scenario_errors(model, name, sc):
+        if controller == "reference":
+            from smcgen.runtime.reference import make_reference
+            law = synthesize(model, overrides)
+            ctrl, settings = make_reference(law), dict(law.settings)
+        elif controller == "runner":
+            ctrl, runner = compile_runner(model, controller_dir(out_dir, model.name,
+                                                                overrides), overrides)
+            settings = dict(ctrl.manifest["settings"])
+        else:
+            ctrl = compile(model, controller_dir(out_dir, model.name, overrides), overrides)
+            settings = dict(ctrl.manifest["settings"])
     plant = matrix_plant(model, sc)
     spv, at = matrix_setpoint(sc, len(plant.elements))
     ts, horizon = float(settings["sample_time"]), float(sc["horizon"])
@@ -279,9 +334,10 @@ def _matrix_scenario(model, name, sc, out_dir, controller):
                                   "the closed loop", warnings), name, "the closed loop",
                           warnings)
     baselines = {}
-    for bname in sc.get("compare") or []:
+    for i, bname in enumerate(sc.get("compare") or []):
         from smcgen.synthesis.baselines import make_matrix_baseline
-        base = make_matrix_baseline(bname, model, ts, limits)
+        with scenario_errors(model, name, sc, f"compare[{i}]"):
+            base = make_matrix_baseline(bname, model, ts, limits)
         bres = run_matrix_loop(plant, base, ts, horizon, setpoint=spv, setpoint_at=at,
                                u_limits=limits, measurement=sc.get("measurement"))
         bmet = _judged(bres, matrix_metrics(bres), process, model, name, bname, warnings)
