@@ -138,7 +138,10 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
                      "point; the verdict comes from the linearization")
     else:
         try:
-            nf = normal_form(rd.lf, rd.rho, f, g, df, dg, x, ss.eta, at_op, boxes)
+            nf = normal_form(rd.lf, rd.rho, f, g, df, dg, x, ss.eta, at_op, boxes,
+                             fallback=mp)
+            if nf.note:
+                notes.append(nf.note)
         except AnalysisError as exc:
             if mp or ss.eta is not None:
                 raise

@@ -4,7 +4,11 @@
 file (verified) or found automatically: for a constant g, rows of the null
 space of gᵀ (unit vectors first, so η is a state when possible, as the thesis
 chooses in (3.35) and (5.60)); for a state-dependent g, the states x_j with
-g_j ≡ 0. T = (ξ, η) must be a local diffeomorphism at 0. The zero dynamics
+g_j ≡ 0. When these are too few and ``fallback`` is set (a minimum-phase output), the
+missing η are linear, ∂η/∂x · g(0) = 0 (rows of the null space of g(0)ᵀ): the *local*
+zero dynamics of the linearization at the operating point, whose eigenvalues are the
+linearization zeros (eta_source "linearized", with a note). T = (ξ, η) must be a local
+diffeomorphism at 0. The zero dynamics
 η̇ = q(0, η) (3.10) are linearized as ∂q/∂η = ∇(L_f η)(0) · (∂T/∂x(0))⁻¹[:, ρ:],
 and written out symbolically when ξ = 0 can be solved for the other states.
 """
@@ -37,7 +41,7 @@ _eta = sp.Symbol("eta", real=True)
 class NormalFormResult:
     xi: tuple
     eta: tuple
-    eta_source: str                  # "given" | "auto"
+    eta_source: str                  # "given" | "auto" | "linearized"
     a: sp.Expr                       # L_g L_f^{ρ-1} h          (3.6)
     b: sp.Expr                       # L_f^ρ h                  (3.8)
     da: sp.Expr                      # L_Δg L_f^{ρ-1} h         (3.7)
@@ -48,6 +52,7 @@ class NormalFormResult:
     eta_symbols: tuple
     zd_matrix: np.ndarray            # linearization of the zero dynamics
     zd_eigenvalues: np.ndarray
+    note: str | None = None          # what the analysis should tell (the linearized fallback)
 
 
 def _rank(rows: list) -> int:
@@ -60,27 +65,19 @@ def _grad0(e, x, at_op):
     return [float(sp.diff(e, xi).xreplace(at_op).evalf(30)) for xi in x]
 
 
-def _auto_eta(xi, g, x, at_op, boxes) -> list:
-    n, rho = len(x), len(xi)
-    need = n - rho
-    rows = [_grad0(e, x, at_op) for e in xi]
-    g_nom = [gi.xreplace(at_op) for gi in g]
-    candidates: list = []
-    if all(sp.sympify(gi).is_number for gi in g):
-        gv = sp.Matrix([[sp.nsimplify(gi) for gi in g_nom]])
-        for j in range(n):
-            if gv[j] == 0:
-                candidates.append(x[j])
-        for vec in gv.nullspace():
-            vec = vec / max(abs(v) for v in vec)
-            candidates.append(sp.Add(*[c * xj for c, xj in zip(vec, x)]))
-    else:
-        for j in range(n):
-            try:
-                if vanishes(g[j], boxes):
-                    candidates.append(x[j])
-            except Undecidable:
-                continue
+def _null_space_candidates(g_nom, x) -> list:
+    """Linear η with ∂η/∂x · g = 0 for the constant vector ``g_nom``: the states whose
+    entry is 0 first (η is a state where possible), then the null space of g_nomᵀ."""
+    gv = sp.Matrix([[sp.nsimplify(gi) for gi in g_nom]])
+    out = [x[j] for j in range(len(x)) if gv[j] == 0]
+    for vec in gv.nullspace():
+        vec = vec / max(abs(v) for v in vec)
+        out.append(sp.Add(*[c * xj for c, xj in zip(vec, x)]))
+    return out
+
+
+def _pick(candidates, rows, need, x, at_op) -> list:
+    """Candidates whose gradients at 0 are independent of ``rows`` (extended in place)."""
     chosen = []
     for c in candidates:
         if len(chosen) == need:
@@ -89,12 +86,37 @@ def _auto_eta(xi, g, x, at_op, boxes) -> list:
         if _rank(rows + [r]) == len(rows) + 1:
             rows.append(r)
             chosen.append(c)
+    return chosen
+
+
+def _auto_eta(xi, g, x, at_op, boxes, fallback: bool = False) -> tuple[list, bool]:
+    """(η, whether some of it is the linearized fallback)."""
+    n, rho = len(x), len(xi)
+    need = n - rho
+    rows = [_grad0(e, x, at_op) for e in xi]
+    g_nom = [gi.xreplace(at_op) for gi in g]
+    candidates: list = []
+    if all(sp.sympify(gi).is_number for gi in g):
+        candidates = _null_space_candidates(g_nom, x)
+    else:
+        for j in range(n):
+            try:
+                if vanishes(g[j], boxes):
+                    candidates.append(x[j])
+            except Undecidable:
+                continue
+    chosen = _pick(candidates, rows, need, x, at_op)
+    linear = False
+    if len(chosen) < need and fallback:
+        more = _pick(_null_space_candidates(g_nom, x), rows, need - len(chosen), x, at_op)
+        chosen += more
+        linear = bool(more)
     if len(chosen) < need:
         raise AnalysisError(
             f"no coordinates η with L_g η = 0 found automatically ({len(chosen)} of {need}); "
             "give them in the model file as normal_form: {eta: [...]} (expressions of the "
             "states with ∂η/∂x · g(x) = 0, independent of the output derivatives)")
-    return chosen
+    return chosen, linear
 
 
 def _symbolic_zero_dynamics(xi, eta, q, x):
@@ -134,8 +156,13 @@ def _symbolic_zero_dynamics(xi, eta, q, x):
     return zd, eta_syms
 
 
-def normal_form(lf, rho, f, g, df, dg, x, eta_given, at_op, boxes) -> NormalFormResult:
-    """Normal form quantities (3.4)-(3.11) and the zero dynamics; see module docstring."""
+def normal_form(lf, rho, f, g, df, dg, x, eta_given, at_op, boxes,
+                fallback: bool = False) -> NormalFormResult:
+    """Normal form quantities (3.4)-(3.11) and the zero dynamics; see module docstring.
+
+    ``fallback``: when η is not given and not found with L_g η ≡ 0, complete it with
+    linear coordinates at the operating point (local zero dynamics) instead of raising.
+    """
     n = len(x)
     xi = tuple(lf[:rho])
     if eta_given is not None:
@@ -157,7 +184,8 @@ def normal_form(lf, rho, f, g, df, dg, x, eta_given, at_op, boxes) -> NormalForm
                                     "η with ∂η/∂x · g(x) = 0")
         eta, source = tuple(eta_given), "given"
     else:
-        eta, source = tuple(_auto_eta(xi, g, x, at_op, boxes)), "auto"
+        found, linear = _auto_eta(xi, g, x, at_op, boxes, fallback)
+        eta, source = tuple(found), "linearized" if linear else "auto"
     J = np.array([_grad0(e, x, at_op) for e in xi + eta], dtype=float)
     if np.linalg.matrix_rank(J, tol=1e-9) < n:
         raise AnalysisError("T(x) = (ξ, η) is not a local diffeomorphism at the operating "
@@ -181,5 +209,15 @@ def normal_form(lf, rho, f, g, df, dg, x, eta_given, at_op, boxes) -> NormalForm
         zd_matrix = np.zeros((0, 0))
         eig = np.array([], dtype=complex)
     zd, eta_syms = (None, ()) if n == rho else _symbolic_zero_dynamics(xi, eta, q, x)
+    note = None
+    if source == "linearized":
+        # L_g η vanishes only at the operating point: q(0, η) is not the nonlinear zero
+        # dynamics, only its linearization (whose eigenvalues are the linearization zeros)
+        zd = None
+        note = ("η with L_g η ≡ 0 not found automatically (g depends on the states); the "
+                f"zero dynamics are the local ones at the operating point, η = "
+                f"({', '.join(str(e) for e in eta)}) with ∂η/∂x · g(0) = 0, and the "
+                "minimum-phase verdict comes from the linearization zeros; give "
+                "normal_form: {eta: [...]} for the nonlinear zero dynamics")
     return NormalFormResult(xi, eta, source, a, b, da, db, q, phi, zd,
-                            tuple(eta_syms or ()), zd_matrix, eig)
+                            tuple(eta_syms or ()), zd_matrix, eig, note)

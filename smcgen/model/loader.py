@@ -283,7 +283,9 @@ def _state_space(ctx: Context, data: dict, params: dict, psyms: dict, uncertain:
                 raise ctx.error(("normal_form", "eta", i), "eta must not depend on the input")
             _exponents_ok(ctx, ("normal_form", "eta", i), e, {**zero, **nominal}, boxes,
                           "the formula")
-            eta_list.append(e - e.xreplace({**zero, **nominal}))
+            # parameters take their nominal values, as in the f and g the analysis
+            # checks L_g η = 0 against
+            eta_list.append((e - e.xreplace({**zero, **nominal})).xreplace(nominal))
         eta = tuple(eta_list)
     op_float = {k: to_float(v) for k, v in op_exact.items()}
     return StateSpace(

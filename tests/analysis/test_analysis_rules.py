@@ -22,8 +22,12 @@ dynamics:
 
 
 def test_missing_eta_for_minimum_phase_output_says_how_to_supply_it():
-    with pytest.raises(AnalysisError, match=r"normal_form: \{eta: \[\.\.\.\]\}"):
-        smcgen.analyze(smcgen.load_model_text(TWO_STATE))
+    # no η with L_g η ≡ 0 is found: the local zero dynamics at the operating point
+    # (g(0) = (1, 0), so η = z, whose ż = -2z there), and a note says how to give η
+    an = smcgen.analyze(smcgen.load_model_text(TWO_STATE))
+    assert an.normal_form.eta_source == "linearized"
+    assert an.normal_form.zd_eigenvalues[0].real == pytest.approx(-2.0, rel=1e-12)
+    assert any("normal_form: {eta: [...]}" in n for n in an.notes)
 
 
 def test_given_eta_is_verified_and_used():
