@@ -30,8 +30,10 @@ changes move the equilibrium unless ``hold_operating_point`` (docs/model-format.
 in the scenario or here.
 
 A sample is *settled* when its settling time (2 % band, docs/model-format.md §8) exists and
-leaves at least the last 10 % of the horizon inside the band, *diverged* when its output
-is not finite or leaves 10× the initial error (or setpoint step). The summary gives the
+leaves at least the last 10 % of the horizon inside the band, its states stay finite and
+none leaves its ``region`` (docs/decisions.md 71), *diverged* when its output is not finite
+or leaves 10× the initial error (or setpoint step). The summary also counts the samples
+that left the region and the longest time outside. The summary gives the
 settled fraction with its 95 % Wilson interval, percentiles of the metrics, the worst
 sample, and Spearman rank correlations between each drawn quantity and the IAE (which
 uncertainty matters).
