@@ -450,18 +450,12 @@ def _classify(res, met) -> tuple[bool, bool]:
     without its own step has no band of its own). Settled also needs the whole process:
     finite states that never left their region (``met`` has the whole-process metrics of
     :func:`~smcgen.sim.metrics.process_metrics`)."""
-    from smcgen.sim.metrics import output_outcome, settled_within
+    from smcgen.sim.metrics import output_outcome, output_settling_time
     e = np.asarray(res.y, float) - np.asarray(res.r, float)
-    e = e.reshape(len(e), -1)
     if not np.all(np.isfinite(e)):
         met["settling_time"] = None
         return False, True
-    if e.shape[1] > 1:
-        r = np.asarray(res.r, float).reshape(len(e), -1)
-        step = float(np.max(np.abs(np.diff(r, axis=0)))) if len(e) > 1 else 0.0
-        ref = max(step, float(np.max(np.abs(e[0]))), 1e-12)
-        met["settling_time"] = settled_within(np.asarray(res.t), np.max(np.abs(e), axis=1),
-                                              0.02 * ref)
+    met["settling_time"] = output_settling_time(res, met["settling_time"])
     out_ok, diverged = output_outcome(res, met["settling_time"])
     whole = met.get("_states_finite", True) and not met.get("left_region_time")
     return bool(out_ok and whole), diverged

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["metrics", "settled_within", "output_outcome", "Process", "process_metrics",
-           "region_exits", "outside_region", "started_outside",
+           "region_exits", "outside_region", "output_settling_time", "started_outside",
            "whole_process", "verdict", "DIVERGENCE_FACTOR", "SETTLED_DWELL"]
 
 
@@ -69,8 +69,11 @@ def output_outcome(res, settling_time) -> tuple[bool, bool]:
 
     Settled: the settling time exists and leaves at least the last ``SETTLED_DWELL`` of the
     horizon inside the band (a limit cycle that happens to cross zero at the last sample
-    has not settled), and the run did not diverge. Diverged: the output error is not
-    finite or leaves ``DIVERGENCE_FACTOR`` times the initial error (or setpoint step).
+    has not settled), and the run did not diverge; for several outputs the settling time
+    is that of the worst loop against 2 % of the largest step or initial error of any loop
+    (docs/decisions.md 49). Diverged: the output error is not finite or leaves
+    ``DIVERGENCE_FACTOR`` times the initial error (or setpoint step); without either (a
+    disturbance-only run) only a non-finite output has diverged.
     """
     e = np.asarray(res.y, float) - np.asarray(res.r, float)
     e = e.reshape(len(e), -1)
@@ -78,11 +81,30 @@ def output_outcome(res, settling_time) -> tuple[bool, bool]:
         return False, True
     r = np.asarray(res.r, float).reshape(len(e), -1)
     step = float(np.max(np.abs(np.diff(r, axis=0)))) if len(e) > 1 else 0.0
-    ref = max(step, float(np.max(np.abs(e[0]))), 1e-12)
-    diverged = bool(np.max(np.abs(e)) > DIVERGENCE_FACTOR * ref)
+    scale = max(step, float(np.max(np.abs(e[0]))))
+    ref = max(scale, 1e-12)
+    # without a step or an initial error (a disturbance-only scenario) there is no scale
+    # to diverge against: only a non-finite output has diverged
+    diverged = bool(scale > 0 and np.max(np.abs(e)) > DIVERGENCE_FACTOR * ref)
+    settling_time = output_settling_time(res, settling_time)
     t_end = float(np.asarray(res.t)[-1])
     ok = settling_time is not None and settling_time <= (1 - SETTLED_DWELL) * t_end
     return bool(ok and not diverged), diverged
+
+
+def output_settling_time(res, settling_time):
+    """The settling time that judges the output: ``settling_time`` (§8) for one output;
+    for several (a transfer matrix) that of the worst loop against 2 % of the largest step
+    or initial error of any loop (a loop without its own step has no band of its own,
+    docs/decisions.md 49)."""
+    e = np.asarray(res.y, float) - np.asarray(res.r, float)
+    e = e.reshape(len(e), -1)
+    if e.shape[1] == 1 or not np.all(np.isfinite(e)):
+        return settling_time
+    r = np.asarray(res.r, float).reshape(len(e), -1)
+    step = float(np.max(np.abs(np.diff(r, axis=0)))) if len(e) > 1 else 0.0
+    ref = max(step, float(np.max(np.abs(e[0]))), 1e-12)
+    return settled_within(np.asarray(res.t), np.max(np.abs(e), axis=1), 0.02 * ref)
 
 
 @dataclass(frozen=True)
@@ -225,7 +247,7 @@ def verdict(res, met: dict, process: Process, time_unit: str = "time unit") -> s
     """One sentence for people on a run: whether it settled and, when a state left its
     region, which state, when first and by how much (absolute units) -- a run whose output
     settles while a state leaves its region is not reported as a success."""
-    st = met.get("settling_time")
+    st = output_settling_time(res, met.get("settling_time"))
     out_ok, diverged = output_outcome(res, st)
     exits = region_exits(res, process)
     parts = []
@@ -242,6 +264,7 @@ def verdict(res, met: dict, process: Process, time_unit: str = "time unit") -> s
                    f"{time_unit}" for n, te in started_outside(res, process))
     if met.get("settled"):
         where = ("no state left its region" if process.region else
+                 "a transfer-function model (no states)" if process.outputs else
                  "no region declared, states not checked")
         return f"settled at t = {st:.4g} {time_unit}; {where}{late}"
     if diverged:

@@ -190,3 +190,35 @@ def test_a_shipped_scenario_whose_temperature_leaves_a_tight_region(tmp_path):
                            controller="reference")["nominal"]
     assert met["settled"] is True and met["left_region_time"] == 0.0
     assert math.isclose(met["input_final"], float(res.u[-1]))      # u_op = 0
+
+
+def test_a_transfer_matrix_is_judged_by_its_worst_loop_against_the_largest_step():
+    # loop 1 steps to 1 and settles at t = 1; loop 2 has no step of its own and moves
+    # by 0.01 (1 % of loop 1's step): within the common 2 % band, so the matrix settled
+    n = len(T)
+    y1 = np.where(T < 1.0 - 1e-9, T, 1.0)
+    y2 = 0.01 * np.exp(-T)
+    r = np.column_stack([np.ones(n), np.zeros(n)])
+    res = SimResult(t=T, x=np.column_stack([y1, y2]), y=np.column_stack([y1, y2]),
+                    u=np.zeros((n, 2)), r=r, status=np.zeros(n, np.int64),
+                    delta=np.zeros((n, 2)), k_hat=np.zeros(n), sample_time=TS,
+                    u_limits=(-1, 1))
+    proc = Process(("y1", "y2"), outputs=True)
+    met = whole_process(res, {"settling_time": None}, proc)
+    assert met["settled"] is True and met["left_region_time"] == 0.0
+    assert met["input_final"] == [0.0, 0.0]
+    # |e1| = 1 - t <= 0.02 from t = 0.98 on (to within one sample: rounding at the bound)
+    text = verdict(res, met, proc, "min")
+    assert text.startswith("settled at t = ")
+    assert abs(float(text.split("t = ")[1].split()[0]) - 0.98) <= TS + 1e-12
+
+
+def test_a_disturbance_only_run_has_no_scale_to_diverge_against():
+    # no setpoint step and no initial error: a bounded bump is not a divergence
+    y = 0.1 * T * np.exp(-T)
+    res = _run(np.full(len(T), 1.0), y=y)
+    from smcgen.sim.metrics import output_outcome
+    assert output_outcome(res, None) == (False, False)
+    y = y.copy()
+    y[-1] = np.inf
+    assert output_outcome(_run(np.full(len(T), 1.0), y=y), None) == (False, True)
