@@ -61,6 +61,7 @@ uncertainty:
 delay: 0.1                   # min: jacket/coolant-loop transport lag and sensor lag
 input_limits: [-30, 30]      # K: T_c in [270, 330] K, a chilled-glycol jacket (docs/models.md)
 measured: [CA, T]            # T by a thermocouple, C_A by an online analyser
+sensor_noise: {CA: 0.002, T: 0.2}   # mol/L, K: the sensors' standard deviations
 region:                      # between the lower (324.5 K) and upper (369.7 K) steady states
   CA: [0.3, 0.7]
   T: [340.0, 360.0]
@@ -91,9 +92,8 @@ scenarios:
     horizon: 10
     setpoint: {value: 2.0, at: 1.0}
   measurement_noise:
-    # one noise_std for every measured value (per-state noise is not implemented,
-    # docs/model-format.md §8): 0.02 K on T and 0.02 mol/L on C_A
-    title: measurement noise sigma = 0.02 (K on T, mol/L on C_A)
+    # the sensors' declared noise (sensor_noise above)
+    title: measurement noise sigma = 0.2 K on T, 0.002 mol/L on C_A
     horizon: 10
     initial: {T: T_op + 2.0}
-    measurement: {noise_std: 0.02, seed: 1}
+    measurement: {noise_std: {CA: 0.002, T: 0.2}, seed: 1}

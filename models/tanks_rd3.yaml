@@ -60,6 +60,7 @@ uncertainty:
 
 input_limits: [-8, 8]       # cm^3/s: pump flow in [0, 16] cm^3/s
 measured: [h1, h2, h3]      # a level sensor on every tank
+sensor_noise: 0.1            # cm, each level sensor's standard deviation
 region:                     # levels well inside the 20 cm tanks (and > 0: the square roots)
   h1: [2.0, 14.0]
   h2: [4.0, 18.0]
@@ -72,24 +73,24 @@ controller:
 scenarios:
   nominal:
     title: start with tank 3 2 cm low
-    horizon: 600
+    horizon: 1500
     initial: {h3: h3_op - 2.0}
   outlet_errors:
     title: true outlets a1 +10 %, a2 -10 %, a3 +10 % (physical change)
-    horizon: 600
+    horizon: 1500
     initial: {h3: h3_op - 2.0}
     plant: {e_a1: 0.1, e_a2: -0.1, e_a3: 0.1}
   inflow_to_tank2:
     title: extra inflow 1 cm^3/s into tank 2 from t = 100 s (dh2/dt += 1/A2)
-    horizon: 600
+    horizon: 1500
     disturbances:
       - {state: h2, value: 0.03125, from: 100}
   setpoint_step:
     title: level setpoint of tank 3 +1 cm at t = 50 s
-    horizon: 600
+    horizon: 1500
     setpoint: {value: 1.0, at: 50}
   measurement_noise:
     title: level noise sigma = 0.1 cm on every tank
-    horizon: 600
+    horizon: 1500
     initial: {h3: h3_op - 2.0}
     measurement: {noise_std: 0.1, seed: 1}

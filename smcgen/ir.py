@@ -138,6 +138,8 @@ class ProcessModel:
     lines: Mapping                 # dotted key path -> line number, for messages
     digest: str = ""               # sha256 of the model file's bytes
     baselines: Mapping = field(default_factory=lambda: MappingProxyType({}))  # settings
+    #: measured name -> noise standard deviation the design assumes (``sensor_noise``)
+    sensor_noise: Mapping = field(default_factory=lambda: MappingProxyType({}))
 
     def nominal_values(self) -> dict:
         """Parameter symbol -> nominal exact value, uncertain ones included."""

@@ -44,6 +44,7 @@ class SchemeName(str, Enum):
     FOPDT = "fopdt_smc"
     DECENTRALIZED = "decentralized_smc"
     NFC = "smc_nfc"
+    NMP = "nmp_smc"
 
     def __str__(self) -> str:
         return self.value
@@ -154,7 +155,7 @@ _SET = "smcgen.settings"
 _EMIT = "smcgen.codegen.emitters"
 _REF = "smcgen.runtime.reference"
 
-#: Every implemented scheme, in the order of the thesis' chapters 3, 4, 2, 5.
+#: Every implemented scheme, in the order of the thesis' chapters 3, 4, 2, 5, then beyond it.
 REGISTRY: dict[SchemeName, Scheme] = {s.name: s for s in (
     Scheme(SchemeName.ADAPTIVE, "predictor + adaptive-gain sliding mode control",
            "ch. 3, eqs. (3.14)-(3.23)", frozenset({_SS}), True, False,
@@ -183,6 +184,12 @@ REGISTRY: dict[SchemeName, Scheme] = {s.name: s for s in (
            "ch. 5, eqs. (5.17)-(5.50)", frozenset({_SS}), False, False,
            f"{_SET}:NfcSettings", "smcgen.synthesis.nfc:synthesize_nfc",
            f"{_EMIT}:emit_nfc", "nfc_smc.c.tmpl", "smcgen.runtime.nfc_reference:NfcReference"),
+    Scheme(SchemeName.NMP, "SMC on a minimum-phase auxiliary output with an outer integral "
+           "loop (non-minimum-phase processes)", "h_e (4.4)-(4.10), ch. 3 law (3.22)-(3.23); "
+           "beyond the thesis", frozenset({_SS}), True, False,
+           f"{_SET}:NmpSettings", "smcgen.synthesis.nmp:synthesize_nmp",
+           f"{_EMIT}:emit_nonlinear", "nmp_smc.c.tmpl", f"{_REF}:NmpReference",
+           note=" on the auxiliary output h_e for all time, with an outer integral loop"),
 )}
 
 

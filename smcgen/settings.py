@@ -20,7 +20,8 @@ from smcgen.ir import freeze, thaw
 
 __all__ = ["merge_settings", "Settings", "setting", "AUTO", "NULL_IS_DEFAULT", "GainSettings",
            "SeomOptions", "AdaptiveSettings", "SeomSettings", "NfcNetwork", "EstimatorSettings",
-           "NfcSettings", "LinearSettings", "DecentralizedSettings"]
+           "NfcSettings", "LinearSettings", "DecentralizedSettings", "NmpOptions",
+           "NmpSettings"]
 
 
 #: Settings whose forms exclude each other (``sliding: {c}`` or ``{Q}``): an override
@@ -323,6 +324,31 @@ class SeomSettings(AdaptiveSettings):
                                              for f in fields(SeomOptions)}),
                                 doc="statically equivalent output (4.4)-(4.11)",
                                 nested=SeomOptions)
+
+
+@dataclass(frozen=True, kw_only=True)
+class NmpOptions(Settings):
+    """``nmp:`` the auxiliary output and the outer loop of ``nmp_smc``."""
+
+    zeros: object = setting("auto", schema={"oneOf": [{"const": "auto"}, {
+        "type": "array", "items": _stable, "minItems": 1}]},
+        doc="desired zeros of the auxiliary output h_e (4.9); auto: the RHP zeros mirrored, "
+        "moved left until L_g h_e keeps one sign over the region")
+    outer_gain: float | None = setting(None, schema=_pos, unit="1/time unit",
+                                       doc="k_I of the outer integral loop on y; default "
+                                       "0.3 × the smallest RHP zero", check=_check_number(
+                                           _positive))
+
+
+@dataclass(frozen=True, kw_only=True)
+class NmpSettings(AdaptiveSettings):
+    """``nmp_smc``: the ch. 3 law on the minimum-phase auxiliary output for all time, and an
+    outer integral loop on the measured output (``integral`` is that outer loop: leave it
+    out)."""
+
+    nmp: NmpOptions = setting(schema=_obj({f.name: f.metadata["schema"]
+                                           for f in fields(NmpOptions)}),
+                              doc="auxiliary output and outer loop", nested=NmpOptions)
 
 
 @dataclass(frozen=True, kw_only=True)

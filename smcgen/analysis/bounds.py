@@ -55,6 +55,8 @@ class BMin:
     value: float
     over: str            # "operating point" | "region"
     constant: bool       # Δa/a does not depend on the states
+    #: when a(x) changes sign (value −inf): "a = … at <point> and … at <point>"
+    sign_change: str | None = None
 
 
 def b_min(a, da, x, op_dev_box: dict, unc_boxes: dict, nominal: dict, seed: int = 0) -> BMin:
@@ -93,7 +95,12 @@ def b_min(a, da, x, op_dev_box: dict, unc_boxes: dict, nominal: dict, seed: int 
                 raise _not_finite(what, float(v[k]), [(str(xi),) for xi in x] + unc,
                                   [states[i][k] for i in range(len(x))] + list(corner), over)
         if np.any(av == 0) or (av.min() < 0 < av.max()):
-            return BMin(-np.inf, over, constant)
+            names = [(str(xi),) for xi in x] + unc
+            k_lo, k_hi = int(np.argmin(av)), int(np.argmax(av))
+            pts = [_point(names, [states[i][k] for i in range(len(x))] + list(corner))
+                   for k in (k_lo, k_hi)]
+            where = " and ".join(f"a = {av[k]:.4g} at {p}" for k, p in zip((k_lo, k_hi), pts))
+            return BMin(-np.inf, over, constant, where)
         worst = max(worst, float(np.max(np.abs(dv / av))))
     return BMin(1.0 - worst, over, constant)
 

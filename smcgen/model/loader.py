@@ -31,6 +31,7 @@ from smcgen.model.schema import validate_scenario_controllers, validate_structur
 from smcgen.model.sections import (
     Context,
     check_baselines,
+    check_noise,
     check_references,
     parse_transfer_function,
     resolve_scenarios,
@@ -396,6 +397,7 @@ def _load(doc: Document, digest: str) -> ProcessModel:
     if "design_model" in data:
         design = parse_transfer_function(ctx, ("design_model", "transfer_function"), params)
     check_references(ctx, data, states, params, uncertain)
+    sensor_noise = _sensor_noise(ctx, data, states, measured)
     check_baselines(ctx, data)
     scenarios = resolve_scenarios(ctx, data, const_names)
     controller = data.get("controller")
@@ -414,7 +416,7 @@ def _load(doc: Document, digest: str) -> ProcessModel:
         state_space=ss, transfer=transfer, delay=delay, input_limits=limits,
         measured=measured, region=freeze(region), controller=freeze(controller),
         scenarios=freeze(scenarios), identify=data.get("identify"),
-        design_model=design,
+        design_model=design, sensor_noise=freeze(sensor_noise),
         lines=freeze(lines), digest=digest, baselines=freeze(data.get("baselines") or {}))
 
 
@@ -438,6 +440,19 @@ def load_model_text(data: bytes | str, file: str = "<string>") -> ProcessModel:
     """
     raw = data.encode("utf-8") if isinstance(data, str) else data
     return _load(read_yaml(raw, file), hashlib.sha256(raw).hexdigest())
+
+
+def _sensor_noise(ctx, data: dict, states: list, measured) -> dict:
+    """``sensor_noise``: measured name -> standard deviation (its units); a number applies
+    to every measured value, a mapping names measured states (checked like a scenario's
+    ``measurement.noise_std``)."""
+    raw = data.get("sensor_noise")
+    if raw is None:
+        return {}
+    if isinstance(raw, Mapping):
+        check_noise(ctx, data, states, raw, ("sensor_noise",))
+        return {str(k): float(v) for k, v in raw.items()}
+    return {str(m): float(raw) for m in measured}
 
 
 def load_model(path) -> ProcessModel:

@@ -135,6 +135,9 @@ MODEL_SCHEMA = {
         "normal_form": _obj({"eta": {"type": "array", "items": _expr, "minItems": 1}},
                             ("eta",)),
         "region": _map(_pair),
+        # the sensors' noise the controller is designed for: one number for every measured
+        # value, or {STATE: std} (docs/model-format.md, sensor_noise; docs/tuning.md)
+        "sensor_noise": {"oneOf": [_nonneg, _map(_nonneg)]},
         "equilibrium_tolerance": _pos,
         "transfer_function": TRANSFER_FUNCTION,
         "transfer_matrix": {"type": "array", "minItems": 1,

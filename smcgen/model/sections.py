@@ -18,7 +18,7 @@ from smcgen.schemes import BASELINES, MATRIX_BASELINES, get_scheme, scheme_names
 from smcgen.symbolic import to_float
 
 __all__ = ["Context", "parse_transfer_function", "transfer_function_from_spec",
-           "check_references", "check_baselines", "resolve_scenarios",
+           "check_references", "check_baselines", "check_noise", "resolve_scenarios",
            "MAX_SCENARIO_SAMPLES"]
 
 #: Most controller samples one scenario may take (horizon / sample_time); the shipped
@@ -165,7 +165,7 @@ def _check_seom(ctx: Context, states: list, seom: dict, path: tuple, own: dict) 
                             f"zeros of y_e ({len(states)} states); give one per zero")
 
 
-def _check_noise(ctx: Context, data: dict, states: list, noise: dict, path: tuple) -> None:
+def check_noise(ctx: Context, data: dict, states: list, noise: dict, path: tuple) -> None:
     """Per-state measurement noise ``{STATE: std}`` names measured states of a state-space
     model (a transfer-function model measures its output: one number)."""
     if "dynamics" not in data:
@@ -208,7 +208,7 @@ def check_references(ctx: Context, data: dict, states: list, params: dict, uncer
                                                      "parameters or 'delay'", at_key=True)
         noise = (sc.get("measurement") or {}).get("noise_std")
         if isinstance(noise, dict):
-            _check_noise(ctx, data, states, noise, base + ("measurement", "noise_std"))
+            check_noise(ctx, data, states, noise, base + ("measurement", "noise_std"))
         for i, d in enumerate(sc.get("disturbances", []) or []):
             if "state" in d and d["state"] not in states and "dynamics" in data:
                 raise ctx.error(base + ("disturbances", i, "state"),

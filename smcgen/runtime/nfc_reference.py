@@ -155,8 +155,8 @@ class NfcReference(NonlinearReferenceBase):
         if valid:
             if self._obs is not None:
                 x = list(self.xo)
-            xhat = self._predict(x)
             try:
+                xhat = self._predict(x)
                 law = [float(v) for v in self._law(xhat)]
             except (OverflowError, ValueError, ZeroDivisionError):
                 valid = False

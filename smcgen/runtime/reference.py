@@ -17,7 +17,7 @@ from smcgen.ir import ControllerLaw
 from smcgen.schemes import SchemeName, Status, get_scheme
 from smcgen.synthesis.integrate import rk4
 
-__all__ = ["ReferenceController", "LinearReference", "DecentralizedReference",
+__all__ = ["ReferenceController", "NmpReference", "LinearReference", "DecentralizedReference",
            "make_reference", "hold_and_clip", "STATUS_BAD_MEASUREMENT", "STATUS_SATURATED",
            "STATUS_A_GUARD"]
 
@@ -173,8 +173,8 @@ class ReferenceController(NonlinearReferenceBase):
         if valid:
             if self._obs is not None:
                 x = list(self.xo)      # the observer's estimate replaces the measurement (4.57)
-            xhat = self._predict(x)
             try:
+                xhat = self._predict(x)
                 e = math.exp(-c["LAMBDA_S"] * self.t)
                 d0, a, b = (float(v) for v in self._law(xhat, [e]))
                 delta = d0 - c["C1"] * self.r
@@ -206,6 +206,67 @@ class ReferenceController(NonlinearReferenceBase):
             if use_int and (not i.get("ANTI_WINDUP") or raw == cmd
                             or c["ASIGN"] * em * (raw - cmd) > 0.0):
                 self.sigma += c["TS"] * em
+        self._advance(y, valid, cmd)
+        self.u_last = cmd
+        self.t += c["TS"]
+        if valid:
+            self.delta = delta
+        self.status = int(flags)
+        return cmd + c["UOP"]
+
+
+class NmpReference(ReferenceController):
+    """The ``nmp_smc`` step in plain Python (mirrors nmp_smc.c.tmpl): the ch. 3 law on the
+    auxiliary output y_e, whose setpoint r_e = g_s r + K_o σ_o an outer integral of the
+    measured error r − y moves."""
+
+    def reset(self) -> None:
+        super().reset()
+        self.sigma_o = 0.0
+        self.r_e = 0.0
+
+    @property
+    def state(self) -> dict:
+        return {**super().state, "sigma_o": self.sigma_o, "r_e": self.r_e}
+
+    def step(self, y) -> float:
+        c = self.c
+        flags = 0
+        x, valid = self._measure(y)
+        delta, cmd, eo, re = 0.0, self.u_last, 0.0, 0.0
+        if valid:
+            if self._obs is not None:
+                x = list(self.xo)
+            try:
+                xhat = self._predict(x)
+                he, a, b = (float(v) for v in self._law(xhat, [1.0]))
+                eo = self.r - float(self._out(x)[0])
+                re = c["GS"] * self.r + c["KO"] * self.sigma_o
+                delta = he - re
+            except (OverflowError, ValueError, ZeroDivisionError):
+                valid = False
+            else:
+                if not all(math.isfinite(v) for v in (delta, a, b, eo)):
+                    valid = False
+        if valid:
+            s = max(-1.0, min(1.0, delta / c["BETA"]))
+            v = -self.k_hat * delta - s * (c["FMAX"] + c["KAPPA"] * abs(delta)) / c["BMIN"]
+            den = a
+            if abs(a) < c["AGUARD"]:
+                den = c["ASIGN"] * c["AGUARD"]
+                flags |= STATUS_A_GUARD
+            cmd = (v - b) / den
+            if not math.isfinite(cmd):
+                valid = False
+        raw = cmd if valid else self.u_last
+        cmd, flags = hold_and_clip(cmd, valid, flags, self.u_last, c)
+        if valid:
+            dz = max(abs(delta) - c["DEADZONE"], 0.0)
+            k = self.k_hat + c["TS"] * (c["GAMMA"] * dz * dz - c["LEAK"] * (self.k_hat - c["K0"]))
+            self.k_hat = c["KMAX"] if k > c["KMAX"] else (c["KMIN"] if k < c["KMIN"] else k)
+            if raw == cmd or c["ASIGN"] * c["KO"] * eo * (raw - cmd) < 0.0:
+                self.sigma_o += c["TS"] * eo
+            self.r_e = re
         self._advance(y, valid, cmd)
         self.u_last = cmd
         self.t += c["TS"]

@@ -36,6 +36,7 @@ from smcgen.settings import AUTO, AdaptiveSettings, merge_settings
 from smcgen.synthesis.defaults import (
     boundary_layer,
     integral_rate,
+    noise_gain,
     output_span,
     surface_coefficients,
     surface_rate,
@@ -262,13 +263,15 @@ def _output_window(an: Analysis, output) -> tuple[float, float]:
 
 
 def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: Surface, *,
-             delta, a, b, da, db, lambda_s, b_min_auto, output, extra_settings=None
-             ) -> ControllerLaw:
+             delta, a, b, da, db, lambda_s, b_min_auto, output, extra_settings=None,
+             extra_constants=None, extra_fields=(), extra_functions=None) -> ControllerLaw:
     """The ControllerLaw of the ch. 3 law (3.22)-(3.23) on the given δ, a, b.
 
     Shared by ``adaptive_smc`` (output h) and ``seom_smc`` (output h_s, where a, b and δ
     also depend on E = e^{-λ_s t}). ``output`` is the measured output h(x) whose error the
-    integral action integrates and whose setpoint the surface tracks.
+    integral action integrates and whose setpoint the surface tracks. A scheme built on
+    this law adds its own constants, state fields (after ``r``) and CasADi functions with
+    ``extra_constants``, ``extra_fields`` and ``extra_functions``.
     """
     model = an.model
     ss = model.state_space
@@ -297,9 +300,18 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
             b_min = b_min_auto.value
             notes.append(f"b_min = {b_min:.6g} computed over the {b_min_auto.over} (3.17)")
     b_min = float(b_min)
+    if not b_min > 0 and b_min_auto is not None and b_min_auto.sign_change:
+        raise SynthesisError(
+            f"b_min does not exist: the input gain a(x) of the sliding law (L_g of the "
+            f"controlled output) changes sign over the {b_min_auto.over}: "
+            f"{b_min_auto.sign_change}; the law (3.23) divides by it, so the scheme does not "
+            "apply there: narrow `region` to where a(x) keeps its sign"
+            + (", or use nmp_smc, whose zero assignment keeps it" if scheme is SchemeName.SEOM
+               else ""))
     if not b_min > 0:
-        raise SynthesisError(f"b_min = {b_min:.4g} <= 0: the uncertainty of the input gain is "
-                             "too large for the sliding law (3.17); the scheme does not apply")
+        raise SynthesisError(f"b_min = {b_min:.4g} <= 0: sup|Δa/a| >= 1, the uncertainty of "
+                             "the input gain (`uncertain` ranges in the model) is too large "
+                             "for the sliding law (3.17); narrow the ranges or `region`")
     if b_min_auto is not None and b_min > b_min_auto.value + 1e-12:
         notes.append(f"b̂_min = {b_min:g} is larger than the computed 1 - sup|Δa/a| = "
                      f"{b_min_auto.value:.4g} over the {b_min_auto.over}")
@@ -320,12 +332,22 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
     lam = sf.lam
     gs = settings.gain
     k0 = _derived(gs.k0, lam, rules, "gain.k0", f"k̂(0) = λ = {lam:.4g}")
+    at0 = {xs: sp.S.Zero for xs in x}
+    noise = dict(model.sensor_noise)
+    grad_delta = [float(sp.diff(delta, xs).xreplace(at_start).xreplace(at0)) for xs in x]
+    sigma_delta = math.sqrt(sum((grad_delta[i] * noise.get(s, 0.0)) ** 2
+                                for i, s in enumerate(ss.states)))
+    a_op = float(a.xreplace(at0).xreplace(at_start).evalf(30))
+    if a_op == 0:
+        raise SynthesisError("a(0) = L_g L_f^{ρ-1} h(0) = 0: the law (3.23) is singular at the "
+                             "operating point")
+    lo_u, hi_u = model.input_limits
     if settings.beta is not None:
         beta = float(settings.beta)
     else:
-        lo_u, hi_u = model.input_limits
         span, span_rule = output_span(an, model.region, hi_u - lo_u)
-        beta, beta_rule = boundary_layer(lam, rho, span, f_max, b_min, k0, ts)
+        beta, beta_rule = boundary_layer(lam, rho, span, f_max, b_min, k0, ts,
+                                         noise_gain(sigma_delta, a_op, 0.5 * (hi_u - lo_u)))
         rules["beta"] = beta_rule + f" (output span {span:.4g}: {span_rule})"
     gamma = _derived(gs.gamma, lam * lam / (beta * beta), rules, "gain.gamma",
                      "γ̃ = λ²/β²")
@@ -337,11 +359,10 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
         raise SynthesisError(f"controller.gain.k_max = {k_max:g} is below k0 = {k0:g}; the "
                              "adaptive gain is projected onto [0, k_max]: raise k_max")
 
-    a_op = float(a.xreplace({xs: sp.S.Zero for xs in x}).xreplace(at_start).evalf(30))
-    if a_op == 0:
-        raise SynthesisError("a(0) = L_g L_f^{ρ-1} h(0) = 0: the law (3.23) is singular at the "
-                             "operating point")
     a_guard = A_GUARD_FRACTION * abs(a_op)
+    if noise:
+        notes.append(_command_noise(model, noise, grad_delta, b, output, x, at0, at_start,
+                                    k0 + f_max / (beta * b_min), a_op, sf.c0))
 
     po = predictor_observer(an, settings, ts, sf.predictor)
     use_pred, steps, observer, meas_idx = po.use_pred, po.steps, po.observer, po.meas_idx
@@ -352,6 +373,7 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
                  **po.functions}
     if use_int:
         functions["out"] = ExprFunction(inputs=(tuple(x),), outputs=(output,))
+    functions.update(extra_functions or {})
     fields = [*po.pred_fields,
               StateField("k_hat", 1, "adaptive gain k^ (3.22)"),
               StateField("u_last", 1, "last command, deviation units"),
@@ -360,6 +382,7 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
               StateField("r", 1, "setpoint of the output, deviation units (NAME_set_setpoint)"),
               *([StateField("sigma", 1, "integral of the measured output error y - r, "
                             f"output unit x {model.time_unit}")] if use_int else []),
+              *extra_fields,
               *po.obs_fields]
     measured_names = po.measured_names
     rlo, rhi = _output_window(an, output)
@@ -385,16 +408,42 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
                           "ASIGN": 1.0 if a_op > 0 else -1.0, "KMIN": K_MIN, "KMAX": k_max,
                           "LAMBDA_S": float(lambda_s), "LEAK": leakage, "DEADZONE": dead_zone,
                           "KAPPA": kappa, "C1": float(c[0]), "CI": sf.c0,
-                          "YOP": float(ss.output_op), "RLO": rlo, "RHI": rhi}),
+                          "YOP": float(ss.output_op), "RLO": rlo, "RHI": rhi,
+                          **(extra_constants or {})}),
         int_constants=freeze({"NX": len(x), "NY": len(meas_idx), "NU": 1, "NBUF": po.nbuf,
                               "DELAY_STEPS": steps, "USE_PRED": int(use_pred),
                               "USE_OBS": int(observer is not None),
                               "REANCHOR": int(po.reanchor), "USE_INT": int(use_int),
+                              "USE_OUT": int("out" in functions),
                               "ANTI_WINDUP": int(use_int and sf.anti_windup)}),
         arrays=freeze(po.arrays),
         state_fields=tuple(fields), measured=tuple(measured_names), states=tuple(ss.states),
         input=ss.input, operating_point=ss.operating_point, settings=freeze(resolved),
         model_hash="", notes=tuple(notes))
+
+
+def _command_noise(model, noise: dict, grad_delta: list, b, output, x, at0, at_start,
+                   gain: float, a_op: float, c0: float) -> str:
+    """The note on the command's noise at the operating point: σ_u from the linear part of
+    the law inside the boundary layer, u ≈ −(K δ + b + c_0 e)/a with K = k̂(0) + f_max/(β
+    b_min), each measured value moved by its declared σ (the prediction ignored)."""
+    ss = model.state_space
+    grad_b = [float(sp.diff(b, xs).xreplace(at_start).xreplace(at0)) for xs in x]
+    grad_h = [float(sp.diff(output, xs).xreplace(at0)) for xs in x]
+    var = 0.0
+    for i, s in enumerate(ss.states):
+        du = (gain * grad_delta[i] + grad_b[i] + c0 * grad_h[i]) / a_op
+        var += (du * noise.get(s, 0.0)) ** 2
+    sigma_u = math.sqrt(var)
+    lo, hi = model.input_limits
+    share = sigma_u / (0.5 * (hi - lo))
+    text = (f"with the declared sensor_noise the command moves by about σ_u = {sigma_u:.3g} "
+            f"(linear estimate at the operating point), {100 * share:.3g} % of the half input "
+            "range")
+    if share > 0.1:
+        text += ("; it will chatter: filter the measurements, measure fewer states (an "
+                 "observer), or give a wider beta")
+    return text
 
 
 def _derived(given, value: float, rules: dict, path: str, rule: str) -> float:

@@ -19,8 +19,10 @@ time scale comes first:
   polynomial c_0 + c_1 s + … + s^ρ = (s + λ)^{ρ−1} (s + λ_I), with the integral rate
   λ_I = 1/(4 (1/λ + θ)) (SIMC's τ_I = 4 (τ_c + θ));
 * the boundary layer β (δ units): large enough that the linear gain inside it,
-  k̂ + f_max/(β b_min), keeps the sampled loop monotone (gain × T_s <= 1/2), and at
-  least 0.5 % of the output's range times λ^{ρ−1} (δ ≈ λ^{ρ−1} e at low frequency);
+  K = k̂ + f_max/(β b_min), keeps the sampled loop monotone (K T_s <= 1/2) and, with
+  declared ``sensor_noise``, moves the command by at most 5 % of its half range
+  (K σ_δ/|a| <= 0.05 × half range), and at least 0.5 % of the output's range times
+  λ^{ρ−1} (δ ≈ λ^{ρ−1} e at low frequency);
 * the gain: k̂(0) = λ (v = −k̂ δ makes δ decay at the surface rate), γ̃ = λ²/β² (k̂
   grows by k̂(0) in 1/λ while |δ| stays one boundary layer outside), the |δ| weight
   κ = λ (the thesis's 1 per unit of its time), dead zone β and leakage λ/10 (k̂ does
@@ -42,7 +44,8 @@ import numpy as np
 from smcgen.ir import Analysis
 
 __all__ = ["TimeScales", "Tuning", "time_scales", "surface_rate", "surface_coefficients",
-           "integral_rate", "boundary_layer", "output_span", "STEADY_FRACTION"]
+           "integral_rate", "boundary_layer", "output_span", "noise_gain", "STEADY_FRACTION",
+           "NOISE_SHARE"]
 
 #: The boundary layer is at least this fraction of the output's range (× λ^{ρ−1}).
 STEADY_FRACTION = 0.005
@@ -181,20 +184,45 @@ def output_span(an: Analysis, region: dict, input_range: float | None) -> tuple[
 
 
 def boundary_layer(lam: float, rho: int, span: float, f_max: float, b_min: float,
-                   k0: float, ts: float) -> tuple[float, str]:
-    """(β, rule): max of the sampling bound f_max / (b_min (LAYER_GAIN_TS/T_s − k̂(0))) and
-    STEADY_FRACTION × span × λ^{ρ−1} (module docstring).
+                   k0: float, ts: float, k_noise: float | None = None) -> tuple[float, str]:
+    """(β, rule): the layer whose linear gain K = k̂(0) + f_max/(β b_min) is the target
+    min(LAYER_GAIN_TS/T_s, k_noise), and at least STEADY_FRACTION × span × λ^{ρ−1}
+    (module docstring). ``k_noise`` is the gain at which the declared sensor noise moves
+    the command by NOISE_SHARE of its half range (:func:`noise_gain`).
 
     Examples
     --------
     >>> round(boundary_layer(8.49, 1, 40.0, 21.0, 0.8, 8.49, 0.01)[0], 4)
-    0.6351
+    0.6324
+    >>> round(boundary_layer(8.49, 1, 40.0, 21.0, 0.8, 8.49, 0.01, k_noise=15.0)[0], 4)
+    4.0323
     """
     steady = STEADY_FRACTION * span * lam ** (rho - 1)
-    room = LAYER_GAIN_TS / ts - k0
+    target, why = LAYER_GAIN_TS / ts, "the sampled loop stays monotone inside the layer"
+    if k_noise is not None and k_noise < target:
+        target, why = k_noise, (f"the declared sensor_noise moves the command by at most "
+                                f"{100 * NOISE_SHARE:g} % of its half range")
+    room = target - k0
     sampled = f_max / (b_min * room) if room > 0 else math.inf
     if sampled > steady:
-        return sampled, (f"β = f_max/(b_min ({LAYER_GAIN_TS:g}/T_s − k̂(0))) = {sampled:.4g}: "
-                         "the sampled loop stays monotone inside the layer")
+        return sampled, (f"β = f_max/(b_min (K − k̂(0))) = {sampled:.4g} with the layer's gain "
+                         f"K = {target:.4g}: {why}")
     return steady, (f"β = {STEADY_FRACTION:g} × output span {span:.4g} × λ^(ρ−1) = "
                     f"{steady:.4g}")
+
+
+#: With declared sensor noise, the layer's gain moves the command by at most this share of
+#: the half input range.
+NOISE_SHARE = 0.05
+
+
+def noise_gain(sigma_delta: float, a_op: float, half_range: float) -> float | None:
+    """The layer gain K at which σ_δ moves u = −K δ/a by NOISE_SHARE of the half range
+    (None without noise).
+
+    >>> noise_gain(0.2, 2.09, 30.0)
+    15.675
+    """
+    if not sigma_delta > 0:
+        return None
+    return NOISE_SHARE * half_range * abs(a_op) / sigma_delta

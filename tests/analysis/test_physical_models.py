@@ -49,7 +49,7 @@ def cstr_rhs(x, tc, p=CSTR):
 # --- chemostat, Monod growth + Pirt maintenance, time in h --------------------------------
 
 CHEMO = dict(mu_max=0.6, Ks=0.5, Y=0.5, m=0.03, Sf=10.0)
-D_OP = 0.2
+D_OP = 0.1
 
 
 def chemo_rhs(x, d, p=CHEMO):
@@ -200,12 +200,12 @@ def test_cstr_poles_zero_and_relative_degree(capsys):
 
 def test_chemostat_operating_point_is_the_steady_state():
     x0 = chemo_steady(D_OP)
-    assert x0 == pytest.approx([4.534883720930233, 0.25], rel=1e-15)
+    assert x0 == pytest.approx([99 / 23, 0.1], rel=1e-15)
     assert np.abs(chemo_rhs(x0, D_OP)).max() < 1e-14
     op = analysis_of("chemostat_nmp").model.state_space.operating_point
     assert [op["X"], op["S"]] == pytest.approx(list(x0), rel=1e-14)
     # the highest steady biomass over D: the operating point is on the rising branch,
-    # 0.014 g/L below it (docs/models.md)
+    # 0.245 g/L below it (docs/models.md)
     ds = np.linspace(0.05, 0.5, 45001)
     xs = np.array([chemo_steady(d)[0] for d in ds])
     assert ds[xs.argmax()] == pytest.approx(0.2417, abs=1e-3)
@@ -217,14 +217,14 @@ def test_chemostat_output_is_non_minimum_phase(capsys):
     A, B = fd_jacobian(chemo_rhs, x0, D_OP)
     C = np.array([1.0, 0.0])
     poles = np.linalg.eigvals(A)
-    assert np.sort(poles.real) == pytest.approx([-4.82151, -0.2157], abs=1e-5)
+    assert np.sort(poles.real) == pytest.approx([-7.15867, -0.115245], abs=1e-5)
     zeros = tf_zeros(A, B, C)
     # by hand (docs/models.md): z = -D + mu'(S) X m / D
     p = CHEMO
     mu_prime = p["mu_max"] * p["Ks"] / (p["Ks"] + x0[1]) ** 2
     z_hand = -D_OP + mu_prime * x0[0] * p["m"] / D_OP
     assert zeros == pytest.approx([z_hand], rel=1e-6)
-    assert z_hand == pytest.approx(7 / 43, rel=1e-12)      # 0.16279...
+    assert z_hand == pytest.approx(449 / 460, rel=1e-12)   # 0.976087...
     assert relative_degree(A, B, C) == 1                   # C B = -X != 0
     # without maintenance the zero is -D whatever mu(S) (docs/models.md, decision 74)
     p0 = {**CHEMO, "m": 0.0}
@@ -236,11 +236,12 @@ def test_chemostat_output_is_non_minimum_phase(capsys):
     assert an.relative_degree == 1 and an.minimum_phase is False
     assert same_roots(an.linearization.poles, poles, rtol=1e-6)
     assert same_roots(an.linearization.zeros, zeros, rtol=1e-6)
-    assert printed(an.linearization.zeros[0].real) == "0.162791"
+    assert printed(an.linearization.zeros[0].real) == "0.976087"
     assert an.seom is not None and an.seom.redesign.passed
 
     obj = analyze_json("chemostat_nmp", capsys)
-    assert obj["minimum_phase"] is False and obj["recommended_scheme"] == "seom_smc"
+    assert obj["minimum_phase"] is False and obj["recommended_scheme"] in ("seom_smc",
+                                                                            "nmp_smc")
     assert same_roots(cplx(obj["linearization"]["zeros"]), zeros, rtol=1e-6)
     assert same_roots(cplx(obj["linearization"]["poles"]), poles, rtol=1e-6)
     # the SEOM mirrors the zero: its h_e has the zero -0.1628 and L_g h_e(0) = -L_g h(0) = X
@@ -294,7 +295,7 @@ def test_tanks_relative_degree_three_no_zeros(capsys):
     ("cstr_unstable", "fouling_and_kinetics", cstr_rhs, lambda: cstr_point()[0], TC_OP,
      {**CSTR, "UA": 0.9 * CSTR["UA"], "k0": 1.05 * CSTR["k0"]}),
     ("chemostat_nmp", "growth_rate_error", chemo_rhs, lambda: chemo_steady(D_OP), D_OP,
-     {**CHEMO, "mu_max": 1.1 * CHEMO["mu_max"]}),
+     {**CHEMO, "mu_max": 0.9 * CHEMO["mu_max"]}),
     ("tanks_rd3", "outlet_errors", tanks_rhs, lambda: tanks_steady(Q_OP), Q_OP,
      {**TANKS, "a": (1.1 * 0.071, 0.9 * 0.057, 1.1 * 0.071)}),
 ])
