@@ -255,8 +255,7 @@ def _resolved_settings(an):
 
 
 def _analyze(args) -> int:
-    from smcgen.analysis.report import analysis_json, analysis_text
-    from smcgen.pipeline import analyze, load_model
+    from smcgen.pipeline import analysis_json, analysis_text, analyze, load_model
     an = analyze(load_model(args.model))
     settings, note = _resolved_settings(an)
     if args.json:

@@ -171,9 +171,10 @@ class Analysis:
 
     For state-space processes the fields from ``relative_degree`` to
     ``steady_state`` are set; ``normal_form`` is None when the output is
-    non-minimum phase and no η could be found; ``seom`` is set when the output
-    is non-minimum phase or the scheme is ``seom_smc``. For transfer-function
-    processes ``tf`` (SISO) or ``matrix`` (n×n) is set instead.
+    non-minimum phase and no η could be found; ``psi`` (Ψ_j, Q̃_j, z⁰) is set when
+    the output is non-minimum phase and there are at least two states. For
+    transfer-function processes ``tf`` (SISO) or ``matrix`` (n×n) is set instead.
+    Only facts of the process: the controller's design is a :class:`ControllerDesign`.
     """
 
     model: ProcessModel
@@ -186,9 +187,8 @@ class Analysis:
     linearization: Linearization | None = None
     minimum_phase: bool | None = None
     normal_form: Any = None          # analysis.normal_form.NormalFormResult
-    seom: Any = None                 # analysis.seom.SeomResult
+    psi: Any = None                  # analysis.seom.PsiAnalysis
     b_min: Any = None                # analysis.bounds.BMin
-    observer: Any = None             # analysis.observer.ObserverGains
     steady_state: Mapping | None = None
     tf: Any = None                   # analysis.tf.TFAnalysis
     matrix: Any = None               # analysis.tf.MatrixAnalysis
@@ -196,6 +196,21 @@ class Analysis:
     controller: Mapping | None = None  # the controller section with derived values
     recommended_scheme: str | None = None
     notes: tuple = ()
+
+
+@dataclass(frozen=True)
+class ControllerDesign:
+    """The controller-dependent design the synthesis stage derives from an :class:`Analysis`
+    and the controller settings (docs/architecture-decisions.md, 69).
+
+    ``seom`` is set for a state-space process with at least two states whose output is
+    non-minimum phase or whose scheme is ``seom_smc``; ``observer`` when the controller
+    has a sliding observer. ``smcgen analyze`` reports it beside the analysis.
+    """
+
+    seom: Any = None                 # synthesis.zeros.SeomDesign: ε, z, redesign, t*
+    observer: Any = None             # synthesis.observer.ObserverGains
+    notes: tuple = ()                # what the design could not do
 
 
 @dataclass(frozen=True)

@@ -1,10 +1,12 @@
 """The named pipeline stages, each adding its stage and file context to errors.
 
 ``load_model`` (model) -> ``analyze`` (analysis) -> ``synthesize`` (synthesis)
--> ``generate`` (codegen) -> ``build``/``load`` (runtime). :func:`compile`
-runs them all, and first checks the output folder for a library built from the
-same model file and settings (the *model hash*), so an unchanged model is
-loaded without any symbolic work.
+-> ``generate`` (codegen) -> ``build``/``load`` (runtime). :func:`design` is the
+synthesis stage's controller design without the law (the SEOM's ε, the observer
+gains), which :func:`analysis_json` and :func:`analysis_text` report beside the
+process analysis (``smcgen analyze``). :func:`compile` runs the stages, and first
+checks the output folder for a library built from the same model file and settings
+(the *model hash*), so an unchanged model is loaded without any symbolic work.
 """
 from __future__ import annotations
 
@@ -15,8 +17,9 @@ from pathlib import Path
 from smcgen.errors import AnalysisError, CodegenError, SynthesisError
 from smcgen.version import __version__
 
-__all__ = ["load_model", "analyze", "synthesize", "generate", "compile", "model_hash",
-           "model_hash_of_file", "model_name", "regenerate"]
+__all__ = ["load_model", "analyze", "design", "analysis_json", "analysis_text", "synthesize",
+           "generate", "compile", "model_hash", "model_hash_of_file", "model_name",
+           "regenerate"]
 
 _VERSIONS = {"casadi": "3.8.2", "sympy": "1.14.0"}   # pinned in pyproject.toml
 
@@ -72,9 +75,10 @@ def analyze(model):
     -------
     Analysis
         Relative degrees ρ, κ, w, the matching class, the linearization and zero
-        polynomial, minimum phase, the normal form and zero dynamics, the SEOM design,
-        the bounds, observer gains and the recommended scheme (docs/method.md, Analysis);
-        ``smcgen analyze --json`` prints it (docs/json-outputs.md).
+        polynomial, minimum phase, the normal form and zero dynamics, the Ψ_j and Q̃_j of
+        a non-minimum-phase output, the bounds and the recommended scheme (docs/method.md,
+        Analysis): facts of the process. ``smcgen analyze --json`` prints it with the
+        controller's :func:`design` (docs/json-outputs.md).
 
     Raises
     ------
@@ -98,6 +102,60 @@ def analyze(model):
         return analyze_model(model)
     except AnalysisError as exc:
         raise AnalysisError(f"stage analysis ({model.where('output')}): {exc}") from exc
+
+
+def design(an, overrides=None):
+    """Synthesis stage, the design only: what a controller section makes of the analysis.
+
+    Parameters
+    ----------
+    an : Analysis
+        The process analysis (:func:`analyze`).
+    overrides : dict, optional
+        Controller settings merged into the model's section (a scenario's ``controller:``).
+
+    Returns
+    -------
+    ControllerDesign
+        ``seom``: ε of the auxiliary output for the desired zeros (4.6)-(4.10), the
+        ε-redesign (Fig. 4.2), λ_s, the singular and margin-lost times (a non-minimum-phase
+        output or ``seom_smc``); ``observer``: the sliding-observer gains (4.56);
+        ``notes``. The ``seom_smc`` law is built on the same design.
+
+    Raises
+    ------
+    SynthesisError
+        The design cannot be made (e.g. an unobservable state); with the stage and the
+        file as context.
+
+    Examples
+    --------
+    >>> import smcgen
+    >>> from smcgen.pipeline import design
+    >>> d = design(smcgen.analyze(smcgen.load_model("models/ch4_vdv_nonisothermal.yaml")))
+    >>> [f"{e:.5g}" for e in d.seom.epsilon], round(d.seom.singular_time, 3)
+    (['-0.00062415', '-0.0025991'], 2.31)
+    >>> d.seom.redesign.passed, d.observer
+    (True, None)
+    """
+    from smcgen.synthesis import design as _design
+    try:
+        return _design(an, overrides)
+    except SynthesisError as exc:
+        raise SynthesisError(f"stage synthesis ({an.model.where('controller')}): {exc}") from exc
+
+
+def analysis_json(an) -> dict:
+    """The object ``smcgen analyze --json`` prints (docs/json-outputs.md): the analysis
+    and the model's controller :func:`design` (its ``seom`` and ``observer`` keys)."""
+    from smcgen.analysis.report import analysis_json as _json
+    return _json(an, design(an))
+
+
+def analysis_text(an) -> str:
+    """The report ``smcgen analyze`` prints: the analysis and the controller :func:`design`."""
+    from smcgen.analysis.report import analysis_text as _text
+    return _text(an, design(an))
 
 
 _FINGERPRINT: list = []

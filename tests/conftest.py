@@ -32,6 +32,13 @@ def analysis_of(name: str):
     return smcgen.analyze(smcgen.load_model(MODELS / f"{name}.yaml"))
 
 
+@functools.cache
+def design_of(name: str):
+    """The controller design (ε, redesign, observer gains) of a shipped model's section."""
+    from smcgen.pipeline import design
+    return design(analysis_of(name))
+
+
 @pytest.fixture(scope="session")
 def analyses():
     return analysis_of

@@ -3,10 +3,15 @@
 For a state-space process (docs/method.md, Analysis): Lie derivatives and the
 relative degrees ρ, κ, w (3.3); the matching class; the linearization, its
 poles, zeros and zero polynomial (4.8); the minimum-phase verdict; the normal
-form and zero dynamics (3.4)-(3.12); Ψ_j, Q̃_j and the zero assignment for a
-statically equivalent output (4.4)-(4.11) when the output is non-minimum phase;
-b_min (3.17); the refined steady state. For transfer functions and matrices:
-low-order parameters, equivalent delay, RGA, pairing and decouplers (ch. 2).
+form and zero dynamics (3.4)-(3.12); Ψ_j, their zero polynomials Q̃_j (4.5), (4.9)
+and the default desired zeros z⁰ when the output is non-minimum phase; b_min (3.17);
+the refined steady state. For transfer functions and matrices: low-order parameters,
+equivalent delay, RGA, pairing and decouplers (ch. 2).
+
+The analysis is about the process only: what depends on the controller settings — the
+ε zero assignment (4.6)-(4.10) and its redesign (Fig. 4.2), the SEOM's singular time,
+the observer gains (4.56) — is designed by the synthesis (:mod:`smcgen.synthesis.zeros`,
+:mod:`smcgen.synthesis.observer`; docs/architecture-decisions.md, 69).
 """
 from __future__ import annotations
 
@@ -26,15 +31,14 @@ from smcgen.analysis.linear import (
     vector_at,
 )
 from smcgen.analysis.normal_form import normal_form
-from smcgen.analysis.observer import observer_gains
-from smcgen.analysis.seom import DEFAULT_LAMBDA_S, redesign_epsilon, seom
+from smcgen.analysis.seom import PsiAnalysis, psi_analysis
 from smcgen.analysis.steady import refine_steady_state
 from smcgen.analysis.tf import analyze_matrix, analyze_tf, optimal_sliding_coefficients
 from smcgen.budgets import BudgetExceeded
 from smcgen.errors import AnalysisError
 from smcgen.ir import Analysis, Linearization, ProcessKind, ProcessModel, freeze
 
-__all__ = ["analyze_model"]
+__all__ = ["analyze_model", "process_psi"]
 
 
 def _controller_section(model: ProcessModel, notes: list) -> dict | None:
@@ -149,33 +153,7 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
             notes.append("zero-dynamics eigenvalues differ from the linearization zeros")
 
     ctrl = _controller_section(model, notes)
-    scheme = (ctrl or {}).get("scheme")
-    seom_res = None
-    if (not mp or scheme == "seom_smc") and len(x) >= 2:
-        settings = (ctrl or {}).get("seom") or {}
-        given = settings.get("zeros")
-        lam = float(settings.get("lambda_s", DEFAULT_LAMBDA_S))
-        bounds = (ctrl or {}).get("bounds")
-        bhat = bounds.get("b_min") if isinstance(bounds, dict) else None
-        bhat = float(bhat) if isinstance(bhat, (int, float)) else None
-        seom_res = seom(f, g, dg, x, A, B, lin.C, P, zeros, at_op, unc_boxes,
-                        None if given in (None, "auto") else given, lam, bhat)
-        if seom_res.epsilon is not None and unc_boxes:
-            red = redesign_epsilon(f, g, df, dg, x, A, B, lin.C, P, seom_res.desired_zeros,
-                                   at_op, unc_boxes, settings.get("shift"),
-                                   int(settings.get("samples", 200)),
-                                   int(settings.get("max_iterations", 20)))
-            if red.iterations:
-                seom_res = seom(f, g, dg, x, A, B, lin.C, P, zeros, at_op, unc_boxes,
-                                list(red.zeros), lam, bhat)
-            seom_res = replace(seom_res, redesign=red)
-            if not red.passed:
-                notes.append(f"ε-redesign did not make h_e minimum phase over the uncertain "
-                             f"ranges in {red.iterations} shifts (worst sample {red.worst_sample}"
-                             f", zeros {[round(complex(z).real, 4) for z in red.worst_zeros]})"
-                             "; give other seom.zeros or a larger seom.shift")
-        if seom_res.note:
-            notes.append(seom_res.note)
+    psi = psi_analysis(f, g, x, A, B, zeros, at_op) if not mp and len(x) >= 2 else None
     bm = None
     if ss.uncertainty_given and nf is not None:
         region = dev_boxes if model.region else {}
@@ -183,24 +161,29 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
         if bm.value <= 0:
             notes.append(f"b_min = 1 - sup|Δa/a| = {bm.value:.4g} <= 0 over the {bm.over}: the "
                          "uncertainty in the input gain is too large for the sliding law (3.17)")
-    obs = None
-    obs_spec = (ctrl or {}).get("observer")
-    if obs_spec:
-        measured = obs_spec.get("measured")
-        if measured is None:
-            if len(model.measured) != 1:
-                raise AnalysisError("controller.observer: name the measured state "
-                                    "(observer.measured) or list exactly one under 'measured'")
-            measured = model.measured[0]
-        obs = observer_gains(ss.states, f, x, measured, obs_spec["poles"],
-                             obs_spec["switching_gain"])
     steady = _steady_state(model, f, x, notes)
     rec = "adaptive_smc" if mp else "seom_smc"
     return Analysis(model=model, relative_degree=rd.rho, lg_at_op=rd.lg_at_op, kappa=kappa, w=w,
                     matching=matching, lie=rd.lf, linearization=lin, minimum_phase=mp,
-                    normal_form=nf, seom=seom_res, b_min=bm, observer=obs,
+                    normal_form=nf, psi=psi, b_min=bm,
                     steady_state=None if steady is None else freeze(steady),
                     controller=freeze(ctrl), recommended_scheme=rec, notes=tuple(notes))
+
+
+def process_psi(model: ProcessModel, zeros) -> PsiAnalysis:
+    """Ψ_j, Q̃_j and z⁰ (:func:`~smcgen.analysis.seom.psi_analysis`) of a state-space process
+    with at least two states whose linearization has the zeros ``zeros``.
+
+    :func:`analyze_model` keeps them for a non-minimum-phase output (``Analysis.psi``); the
+    synthesis asks for them when a minimum-phase output is given a SEOM all the same.
+    """
+    ss = model.state_space
+    nominal = model.nominal_values()
+    x = ss.x
+    f = [sp.sympify(e).xreplace(nominal) for e in ss.f]
+    g = [sp.sympify(e).xreplace(nominal) for e in ss.g]
+    at_op = {xs: sp.Integer(0) for xs in x}
+    return psi_analysis(f, g, x, jacobian_at(f, x, at_op), vector_at(g, at_op), zeros, at_op)
 
 
 def analyze_model(model: ProcessModel) -> Analysis:

@@ -1,10 +1,12 @@
 """Render an :class:`~smcgen.ir.Analysis` for people (text) and programs (JSON,
 docs/model-format.md §6).
 
-In: an Analysis. Out: a JSON-ready dict (numbers as numbers, polynomials as
-coefficient lists highest power first, complex values as [re, im]) or a
-plain-text report that says what the process is and what it means for the
-choice of scheme.
+In: an Analysis and, optionally, the controller's :class:`~smcgen.ir.ControllerDesign`
+(the synthesis stage's; :func:`smcgen.pipeline.analysis_json` passes it, so that the
+``seom`` and ``observer`` parts of the report are there). Out: a JSON-ready dict
+(numbers as numbers, polynomials as coefficient lists highest power first, complex
+values as [re, im]) or a plain-text report that says what the process is and what it
+means for the choice of scheme.
 """
 from __future__ import annotations
 
@@ -12,7 +14,7 @@ import math
 
 import numpy as np
 
-from smcgen.ir import Analysis, ProcessKind, thaw
+from smcgen.ir import Analysis, ControllerDesign, ProcessKind, thaw
 
 __all__ = ["analysis_json", "analysis_text"]
 
@@ -39,9 +41,11 @@ def _tf_json(t) -> dict:
     return out
 
 
-def analysis_json(an: Analysis) -> dict:
-    """The object printed by ``smcgen analyze --json`` (docs/model-format.md §6)."""
+def analysis_json(an: Analysis, design: ControllerDesign | None = None) -> dict:
+    """The object printed by ``smcgen analyze --json`` (docs/model-format.md §6); the
+    ``seom`` and ``observer`` keys come from ``design``, its notes follow the analysis's."""
     m = an.model
+    design = design if design is not None else ControllerDesign()
     out: dict = {"name": m.name, "title": m.title, "process": m.kind.value,
                  "time_unit": m.time_unit}
     if m.kind is ProcessKind.STATE_SPACE:
@@ -79,10 +83,10 @@ def analysis_json(an: Analysis) -> dict:
             out["zero_dynamics"] = zd
         if an.b_min is not None:
             out["bounds"] = {"b_min": _num(an.b_min.value), "over": an.b_min.over}
-        se = an.seom
+        se = design.seom
         if se is not None:
             out["seom"] = {
-                "psi_zero_polynomials": [[float(c) for c in q] for q in se.psi_zero_polynomials],
+                "psi_zero_polynomials": [[float(c) for c in q] for q in se.psi.zero_polynomials],
                 "epsilon": None if se.epsilon is None else list(se.epsilon),
                 "desired_zeros": (None if se.desired_zeros is None
                                   else [_c(z) for z in se.desired_zeros]),
@@ -100,8 +104,8 @@ def analysis_json(an: Analysis) -> dict:
                     "samples": se.redesign.samples},
                 "b_min_hat_lost_time": _num(se.b_min_hat_lost_time),
             }
-        if an.observer is not None:
-            ob = an.observer
+        if design.observer is not None:
+            ob = design.observer
             out["observer"] = {"measured": ob.measured, "poles": [_c(p) for p in ob.poles],
                                "gains": dict(ob.gains)}
     elif m.kind is ProcessKind.TRANSFER_FUNCTION:
@@ -121,7 +125,7 @@ def analysis_json(an: Analysis) -> dict:
     if an.controller is not None:
         ctrl = thaw(an.controller)
         out["controller"] = {"scheme": ctrl.pop("scheme"), "settings": ctrl}
-    out["notes"] = list(an.notes)
+    out["notes"] = list(an.notes) + list(design.notes)
     return out
 
 
@@ -145,9 +149,11 @@ def _poly(coeffs) -> str:
     return " ".join(terms).lstrip("+") or "0"
 
 
-def analysis_text(an: Analysis) -> str:
-    """A readable report: what the process is and what that means for the scheme."""
+def analysis_text(an: Analysis, design: ControllerDesign | None = None) -> str:
+    """A readable report: what the process is and what that means for the scheme, with the
+    controller's ``design`` (SEOM, observer) when given."""
     m = an.model
+    design = design if design is not None else ControllerDesign()
     L = [f"{m.title}  ({m.name}, {m.source})", ""]
     if m.kind is ProcessKind.STATE_SPACE:
         ss = m.state_space
@@ -203,11 +209,11 @@ def analysis_text(an: Analysis) -> str:
             L.append("Verdict: NON-MINIMUM PHASE (zeros in the right half-plane). Inverting "
                      "this output would destabilize the internal dynamics: use seom_smc, "
                      "which controls a statically equivalent output y_s (ch. 4).")
-        se = an.seom
+        se = design.seom
         if se is not None:
             L.append("")
             L.append("Statically equivalent output (4.4)-(4.11):")
-            for j, q in enumerate(se.psi_zero_polynomials, start=1):
+            for j, q in enumerate(se.psi.zero_polynomials, start=1):
                 L.append(f"  Q̃{j}(s) = {_poly(q)}")
             if se.epsilon is not None:
                 L.append(f"  desired zeros {', '.join(_fmt_c(z) for z in se.desired_zeros)} -> "
@@ -231,8 +237,8 @@ def analysis_text(an: Analysis) -> str:
             if se.b_min_hat_lost_time is not None:
                 L.append(f"  b_min(t) falls below the controller's b̂_min = {se.b_min_hat:g} at "
                          f"t = {se.b_min_hat_lost_time:.4g} {m.time_unit}")
-        if an.observer is not None:
-            ob = an.observer
+        if design.observer is not None:
+            ob = design.observer
             L.append("")
             L.append(f"Sliding observer (measured {ob.measured}, poles "
                      f"{', '.join(_fmt_c(p) for p in ob.poles)}): gains "
@@ -275,6 +281,6 @@ def analysis_text(an: Analysis) -> str:
             L.append(f"  optimal sliding surface from Q: c = ({sl['c'][0]:.4g}, {sl['c'][1]:.4g})"
                      " (2.14)")
     L.append(f"Recommended scheme: {an.recommended_scheme}")
-    for note in an.notes:
+    for note in an.notes + design.notes:
         L.append(f"Note: {note}")
     return "\n".join(L) + "\n"

@@ -1,54 +1,35 @@
-"""Ψ_j determinants, their zero polynomials and the zero assignment, eqs. (4.4)-(4.11).
+"""Ψ_j determinants and their zero polynomials, eqs. (4.5), (4.9): process facts of the SEOM.
 
 Ψ_j(x) = f_j g_n − f_n g_j, j = 1..n−1 (4.5); they vanish on the equilibrium
 curve. Q̃_j(s) = ∂Ψ_j/∂x(0) · Adj(sI − A) · g(0) (4.9) has no constant term.
-The auxiliary output h_e = h + Σ ε_j Ψ_j (4.4) has the zero polynomial
-P̃ + Σ ε_j Q̃_j; Lemma 4.2 assigns it to P̃_d(s) = P̃(0) Π (1 − s/z_j) (4.10),
-a linear system in the coefficients of s¹…s^{n−1} (4.6)-(4.7). The default
-desired zeros z⁰ keep the LHP zeros and mirror the RHP ones (docs/method.md,
-Non-minimum-phase outputs).
+Any auxiliary output h_e = h + Σ ε_j Ψ_j (4.4) has the zero polynomial
+P̃ + Σ ε_j Q̃_j. The default desired zeros z⁰ keep the LHP zeros and mirror the
+RHP ones (docs/method.md, Non-minimum-phase outputs).
 
-The SEOM y_s = y + (y_e − y) e^{−λ_s t} (4.11) has L_g h_s(0, t) =
-L_g h(0) + (L_g h_e(0) − L_g h(0)) e^{−λ_s t}. When L_g h and L_g h_e have
-opposite signs it vanishes at the *singular time*
-t* = ln(1 − L_g h_e/L_g h)/λ_s (docs/method.md, Non-minimum-phase outputs), and the
-b̂_min margin of the sliding law is lost earlier, when 1 − sup|Δa/a| falls below b̂_min.
+These depend on the process only. Choosing ε — the zero assignment (4.6)-(4.10),
+the ε-redesign (Fig. 4.2), the SEOM's λ_s and its singular time — is controller
+design: :mod:`smcgen.synthesis.zeros` (docs/architecture-decisions.md, 69).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from itertools import product
 
 import numpy as np
 import sympy as sp
 
-from smcgen.analysis.linear import adjugate_numerator, polynomial_roots
-from smcgen.symbolic import numeric_function
+from smcgen.analysis.linear import adjugate_numerator
 
-__all__ = ["SeomResult", "psi_functions", "desired_zeros_default", "assign_zeros", "seom"]
-
-#: Default SEOM transition rate λ_s [1/time unit]: the thesis's ch. 4 value.
-DEFAULT_LAMBDA_S = 0.3
+__all__ = ["PsiAnalysis", "psi_functions", "desired_zeros_default", "psi_analysis"]
 
 
 @dataclass(frozen=True)
-class SeomResult:
-    psi: tuple                       # Ψ_j(x), j = 1..n−1
-    psi_zero_polynomials: tuple      # Q̃_j coefficient arrays, highest power first
-    desired_zeros: tuple | None      # z_j used (complex)
-    desired_polynomial: np.ndarray | None
-    epsilon: tuple | None
-    he_zeros: tuple | None           # zeros of P̃ + Σ ε Q̃ (check of the assignment)
-    lambda_s: float
-    lgh: float                       # L_g h(0)
-    lghe: float | None               # L_g h_e(0)
-    singular_time: float | None
-    margin_lost_time: float | None   # first t with b_min(t) = 1 − sup|Δa/a| <= 0
-    b_min_hat: float | None          # the controller's b̂_min, if given
-    b_min_hat_lost_time: float | None  # first t with b_min(t) < b̂_min
-    note: str | None
-    redesign: object = None          # Redesign, when uncertain ranges were checked
+class PsiAnalysis:
+    """What the zero assignment of a statically equivalent output is built from (4.4)-(4.9)."""
+
+    functions: tuple                 # Ψ_j(x), j = 1..n−1 (4.5)
+    zero_polynomials: tuple          # Q̃_j coefficient arrays (4.9), highest power first
+    gradients: tuple                 # ∂Ψ_j/∂x(0) as float arrays (the rows of (4.9))
+    default_zeros: tuple | None      # z⁰ (complex); None when P̃ has not n−1 zeros
 
 
 def psi_functions(f, g) -> tuple:
@@ -63,192 +44,25 @@ def desired_zeros_default(zeros) -> list:
     return [complex(-abs(z.real), z.imag) if z.real >= 0 else complex(z) for z in zeros]
 
 
-def assign_zeros(P: np.ndarray, Q: list, zeros: list) -> tuple[np.ndarray, np.ndarray]:
-    """Solve P̃ + Σ ε_j Q̃_j = P̃(0) Π(1 − s/z_j) for ε, eqs. (4.6)-(4.7), (4.10).
-
-    Parameters
-    ----------
-    P : array, length n, highest power first
-    Q : list of n−1 arrays like P
-    zeros : n−1 desired zeros (complex allowed, in conjugate pairs)
-
-    Returns
-    -------
-    epsilon, desired polynomial (length n)
-    """
-    n = len(P)
-    m = len(Q)
-    if len(zeros) != n - 1 or m != n - 1:
-        raise ValueError(f"need {n - 1} desired zeros and Ψ polynomials, got {len(zeros)}, {m}")
-    p0 = P[-1]
-    prod = np.real(np.poly(zeros))                         # Π(s − z_j), leading 1
-    scale = p0 / np.real(np.prod([-z for z in zeros]))     # so that the constant term is P̃(0)
-    Pd = scale * prod
-    # coefficient of s^k sits at index n-1-k
-    M = np.array([[Q[j][n - 1 - k] for j in range(m)] for k in range(1, n)])
-    rhs = np.array([Pd[n - 1 - k] - P[n - 1 - k] for k in range(1, n)])
-    eps = np.linalg.solve(M, rhs)
-    return eps, Pd
-
-
 def _grad(e, x, at_op) -> sp.Matrix:
     """Row gradient at the operating point in 40-digit arithmetic (keeps Q̃_j(0) exactly 0)."""
     return sp.Matrix([[sp.diff(e, xi).xreplace(at_op).evalf(40) for xi in x]])
 
 
-def _margin_lost_time(c, grad_he, g0, dg_exprs, x, at_op, boxes, lam, bhat, t_end):
-    """First t with 1 − sup_e |Δa(t)/a(t)| < bhat at the operating point (bisection)."""
-    if not dg_exprs or all(e == 0 for e in dg_exprs):
-        return None
-    syms = sorted(set().union(*[sp.sympify(e).free_symbols for e in dg_exprs]) - set(x),
-                  key=str)
-    corners = list(product(*[boxes.get(s, (0.0, 0.0)) for s in syms])) or [()]
-    dgs = []
-    for corner in corners:
-        sub = {**at_op, **{s: sp.Float(v) for s, v in zip(syms, corner)}}
-        dgs.append(np.array([float(sp.sympify(e).xreplace(sub).evalf(30)) for e in dg_exprs]))
+def psi_analysis(f, g, x, A, B, zeros, at_op) -> PsiAnalysis:
+    """Ψ_j (4.5), Q̃_j (4.9) and z⁰ of the nominal process.
 
-    def bmin(t):
-        grad = c + (grad_he - c) * math.exp(-lam * t)
-        a = grad @ g0
-        if a == 0:
-            return -math.inf
-        return 1 - max(abs(grad @ d / a) for d in dgs)
-
-    if bmin(0.0) < bhat:
-        return 0.0
-    ts = np.linspace(0.0, t_end, 2001)
-    prev = 0.0
-    for t in ts[1:]:
-        if bmin(t) < bhat:
-            lo, hi = prev, t
-            for _ in range(60):
-                mid = 0.5 * (lo + hi)
-                lo, hi = (mid, hi) if bmin(mid) >= bhat else (lo, mid)
-            return 0.5 * (lo + hi)
-        prev = t
-    return None
-
-
-def seom(f, g, dg, x, A, B, C_row, P, zeros, at_op, boxes, given_zeros=None,
-         lambda_s=DEFAULT_LAMBDA_S, b_min_hat=None) -> SeomResult:
-    """Ψ_j, Q̃_j, zero assignment and the SEOM singular time; see module docstring."""
+    Parameters
+    ----------
+    f, g : nominal vector fields (deviation states ``x``)
+    A, B : SymPy matrices ∂f/∂x(0) and g(0) in 40-digit arithmetic (4.8)
+    zeros : the zeros of P̃ (4.8)
+    at_op : the operating point, {x_i: 0}
+    """
     n = len(x)
     psi = psi_functions(f, g)
-    c = np.array([float(v) for v in C_row])
-    g0 = np.array([float(v) for v in B])
     grads_exact = [_grad(p, x, at_op) for p in psi]
     Q = [adjugate_numerator(gr, A, B) for gr in grads_exact]
     grads = [np.array([float(v) for v in gr]) for gr in grads_exact]
-    note = None
-    z = None
-    eps = Pd = he_zeros = None
-    lghe = singular = lost = lost_hat = None
-    if given_zeros is not None:
-        z = [complex(v) for v in given_zeros]
-    elif len(zeros) == n - 1:
-        z = desired_zeros_default(zeros)
-    else:
-        note = (f"the output has {len(zeros)} zeros but h_e needs {n - 1} desired zeros; "
-                "give them as controller.seom.zeros")
-    if z is not None:
-        if P[-1] == 0:
-            note = "P̃(0) = 0 (a zero at the origin): the static gain is zero, no SEOM exists"
-            z = None
-        else:
-            try:
-                eps, Pd = assign_zeros(P, Q, z)
-            except np.linalg.LinAlgError:
-                note = "the zero-assignment system (4.6)-(4.7) is singular for this process"
-                z = None
-            except ValueError as exc:
-                note = str(exc)
-                z = None
-    lgh = float(c @ g0)
-    if eps is not None:
-        total = P + sum(e * q for e, q in zip(eps, Q))
-        he_zeros = tuple(polynomial_roots(total))
-        grad_he = c + sum(e * gr for e, gr in zip(eps, grads))
-        lghe = float(grad_he @ g0)
-        if lambda_s > 0 and lgh * lghe < 0:
-            singular = math.log(1 - lghe / lgh) / lambda_s
-        if lambda_s > 0:
-            horizon = singular if singular is not None else 50.0 / lambda_s
-            lost = _margin_lost_time(c, grad_he, g0, dg, x, at_op, boxes, lambda_s,
-                                     0.0, horizon)
-            if b_min_hat is not None:
-                lost_hat = _margin_lost_time(c, grad_he, g0, dg, x, at_op, boxes, lambda_s,
-                                             b_min_hat, horizon)
-    return SeomResult(psi, tuple(Q), None if z is None else tuple(z), Pd,
-                      None if eps is None else tuple(float(e) for e in eps), he_zeros,
-                      float(lambda_s), lgh, lghe, singular, lost,
-                      None if b_min_hat is None else float(b_min_hat), lost_hat, note)
-
-
-@dataclass(frozen=True)
-class Redesign:
-    """Result of the ε-redesign loop (thesis Fig. 4.2)."""
-
-    passed: bool
-    iterations: int                # shifts applied (0: the first ε passed)
-    zeros: tuple                   # desired zeros finally used
-    epsilon: tuple
-    worst_zeros: tuple             # zeros of the worst Monte-Carlo sample (largest real part)
-    worst_sample: dict             # its uncertain-parameter values
-    samples: int
-
-
-def _numerator_roots(A: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Zeros of c (sI − A)^{-1} b via det(sI − A + b c) − det(sI − A) (numerically)."""
-    num = np.poly(A - np.outer(b, c)) - np.poly(A)
-    return polynomial_roots(num[1:] if len(num) > 1 else num)
-
-
-def redesign_epsilon(f, g, df, dg, x, A, B, C_row, P, z0, at_op, unc_boxes: dict,
-                     shift=None, samples: int = 200, max_iterations: int = 20,
-                     seed: int = 0) -> Redesign:
-    """ε-redesign (Fig. 4.2): shift the desired zeros until h_e is minimum phase for every
-    Monte-Carlo sample of the uncertain parameters.
-
-    Each sample linearizes the *uncertain* model f + Δf, g + Δg at the operating point and
-    takes the zeros of u -> y_e = ∇h_e(0)·x; the samples are the corners of the box and
-    ``samples`` uniform draws (seeded). While a sample has a zero with Re >= 0, the
-    desired zeros move left, z_j <- z_j − Δz_j (default Δz_j = 2 % of |z_j|).
-    """
-    psi = psi_functions(f, g)
-    grads = [np.array([float(v) for v in _grad(p, x, at_op)]) for p in psi]
-    Q = [adjugate_numerator(_grad(p, x, at_op), A, B) for p in psi]
-    c = np.array([float(v) for v in C_row])
-    syms = sorted(unc_boxes, key=str)
-    drift = [fi + dfi for fi, dfi in zip(f, df)]
-    gain = [gi + dgi for gi, dgi in zip(g, dg)]
-    J = sp.Matrix(drift).jacobian(sp.Matrix(x)).xreplace(at_op)
-    G = sp.Matrix(gain).xreplace(at_op)
-    fJ = numeric_function([syms], J, "numpy")
-    fG = numeric_function([syms], G, "numpy")
-    rng = np.random.default_rng(seed)
-    lows = np.array([unc_boxes[s][0] for s in syms], float)
-    highs = np.array([unc_boxes[s][1] for s in syms], float)
-    pts = [np.where(np.array(cn), highs, lows) for cn in product([0, 1], repeat=len(syms))]
-    pts += list(rng.uniform(lows, highs, size=(samples, len(syms)))) if syms else []
-    mats = [(np.array(fJ(list(p)), float), np.array(fG(list(p)), float).ravel()) for p in pts]
-    z = [complex(v) for v in z0]
-    dz = ([float(v) for v in shift] if shift is not None else [0.02 * abs(v) for v in z])
-    if len(dz) != len(z):
-        raise ValueError(f"seom.shift needs {len(z)} values, one per desired zero")
-    for it in range(max_iterations + 1):
-        eps, _ = assign_zeros(P, Q, z)
-        ce = c + sum(e * gr for e, gr in zip(eps, grads))
-        worst, worst_z, worst_p = -np.inf, (), {}
-        for p, (Am, Bm) in zip(pts, mats):
-            zs = _numerator_roots(Am, Bm, ce)
-            m = max((zz.real for zz in zs), default=-np.inf)
-            if m > worst:
-                worst, worst_z = m, tuple(zs)
-                worst_p = {str(s): float(v) for s, v in zip(syms, p)}
-        if worst < 0:
-            return Redesign(True, it, tuple(z), tuple(float(e) for e in eps), worst_z,
-                            worst_p, len(pts))
-        z = [zj - d for zj, d in zip(z, dz)]
-    return Redesign(False, max_iterations, tuple(z), tuple(float(e) for e in eps), worst_z,
-                    worst_p, len(pts))
+    z0 = desired_zeros_default(zeros) if len(zeros) == n - 1 else None
+    return PsiAnalysis(psi, tuple(Q), tuple(grads), None if z0 is None else tuple(z0))

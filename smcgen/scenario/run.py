@@ -15,7 +15,7 @@ import math
 from pathlib import Path
 
 from smcgen.errors import SynthesisError
-from smcgen.pipeline import analyze, compile, load_model, synthesize
+from smcgen.pipeline import analyze, compile, design, load_model, synthesize
 from smcgen.schemes import get_scheme
 
 __all__ = ["controller_dir", "compile_runner", "check_plant_steps", "run_scenario", "simulate",
@@ -329,9 +329,10 @@ def _open_loop(model, name: str, sc):
     res = run_closed_loop(plant, _HoldOperatingInput(ss.operating_point[ss.input]), ts,
                           float(sc["horizon"]), fastest_rate=rate, u_limits=tuple(limits))
     extra = {}
-    if an.seom is not None and an.seom.epsilon is not None:
+    se = design(an).seom
+    if se is not None and se.epsilon is not None:
         nominal = model.nominal_values()
-        aux = sp.Add(*[e * p for e, p in zip(an.seom.epsilon, an.seom.psi)])
+        aux = sp.Add(*[e * p for e, p in zip(se.epsilon, se.psi.functions)])
         f_aux = sp.lambdify([list(ss.x)], sp.sympify(aux).xreplace(nominal), "numpy")
         d = np.array([float(f_aux(list(xk))) for xk in res.x])
         extra["y_e"] = res.y + d

@@ -301,7 +301,7 @@ def predictor_observer(an: Analysis, settings, ts: float) -> PredictorObserver:
     observer = None
     if obs_settings:
         measured = measured_names[0]
-        from smcgen.analysis.observer import observer_gains
+        from smcgen.synthesis.observer import observer_gains
         og = observer_gains(ss.states, f, x, measured, obs_settings["poles"],
                             obs_settings["switching_gain"])
         beta_ob = float(obs_settings["boundary_layer"])

@@ -1,7 +1,9 @@
 """Synthesis of ``seom_smc``: the ch. 3 law on a statically equivalent output (thesis ch. 4).
 
-In: an :class:`~smcgen.ir.Analysis` of a non-minimum-phase state-space process whose
-ε-redesign (Fig. 4.2) passed. Out: a :class:`~smcgen.ir.ControllerLaw`.
+In: an :class:`~smcgen.ir.Analysis` of a non-minimum-phase state-space process and the
+``seom`` settings, from which :func:`~smcgen.synthesis.zeros.design_zeros` assigns ε
+(4.6)-(4.10); its ε-redesign (Fig. 4.2) must pass. Out: a :class:`~smcgen.ir.ControllerLaw`.
+Every ``seom`` setting may be overridden per scenario.
 
 The auxiliary output h_e = h + Σ ε_j Ψ_j (4.4) is minimum phase; the SEOM
 y_s = h_s(x, t) = h + (h_e − h) e^{−λ_s t} (4.11) starts as y_e and becomes y. With
@@ -24,13 +26,13 @@ import sympy as sp
 
 from smcgen.analysis.bounds import b_min as compute_b_min
 from smcgen.analysis.lie import lie_derivative
-from smcgen.analysis.seom import DEFAULT_LAMBDA_S
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw
 from smcgen.schemes import SchemeName
 from smcgen.settings import SeomSettings
 from smcgen.symbolic import Undecidable, vanishes
 from smcgen.synthesis.adaptive import E, assemble, resolve_settings, sliding_coefficients
+from smcgen.synthesis.zeros import DEFAULT_LAMBDA_S, b_min_hat_of, design_zeros
 
 __all__ = ["synthesize_seom"]
 
@@ -38,15 +40,13 @@ __all__ = ["synthesize_seom"]
 def synthesize_seom(an: Analysis, overrides: Mapping | None = None) -> ControllerLaw:
     """Build the ``seom_smc`` ControllerLaw; see the module docstring."""
     settings = resolve_settings(an, overrides, SchemeName.SEOM, SeomSettings)
-    se = an.seom
-    if se is None or se.epsilon is None:
-        raise SynthesisError("seom_smc needs the zero assignment of the analysis (ε); "
-                             + (se.note if se is not None and se.note else
-                                "the process has fewer than 2 states"))
-    for key in ("zeros", "shift", "samples", "max_iterations"):
-        if key in ((overrides or {}).get("seom") or {}):
-            raise SynthesisError(f"seom.{key} cannot be overridden per scenario (it changes "
-                                 "the analysis); set it in the model's controller section")
+    if len(an.model.state_space.x) < 2:
+        raise SynthesisError("seom_smc needs the zero assignment of ε (4.6)-(4.10); the "
+                             "process has fewer than 2 states")
+    se, _ = design_zeros(an, settings.seom, b_min_hat_of(settings.bounds))
+    if se.epsilon is None:
+        raise SynthesisError("seom_smc needs the zero assignment of ε (4.6)-(4.10); "
+                             + (se.note or "it could not be computed"))
     if se.redesign is not None and not se.redesign.passed:
         raise SynthesisError("the ε-redesign did not make h_e minimum phase over the uncertain "
                              "ranges (see `smcgen analyze`); give other seom.zeros or shift")
@@ -62,7 +62,7 @@ def synthesize_seom(an: Analysis, overrides: Mapping | None = None) -> Controlle
     h = sp.sympify(ss.h).xreplace(nominal)
     lam = float(DEFAULT_LAMBDA_S if settings.seom.lambda_s is None
                 else settings.seom.lambda_s)   # >= 0: checked by SeomSettings
-    extra = sp.Add(*[e * p for e, p in zip(se.epsilon, se.psi)])     # h_e − h
+    extra = sp.Add(*[e * p for e, p in zip(se.epsilon, se.psi.functions)])     # h_e − h
     he = h + extra
     lg_he = lie_derivative(he, g, x)
     try:

@@ -151,7 +151,7 @@ def test_zero_polynomial_roots_equal_python_control_zeros(n, data):
 
 def test_ch5_observer_reduced_error_dynamics_appendix_d():
     # Appendix D: A_r = [[-4, 0.8796], [3, -3.6388]], C_r = [0, 1.7592] (printed, 4 decimals)
-    from smcgen.analysis.observer import observer_gains
+    from smcgen.synthesis.observer import observer_gains
     an = analysis_of("ch5_cstr")
     m = an.model
     nom = m.nominal_values()

@@ -1,6 +1,7 @@
-"""Former internal errors and silent wrong results of the analysis.
+"""Former internal errors and silent wrong results of the analysis and of the observer design.
 
-- an observer whose measured state cannot see the others (singular observability matrix);
+- an observer whose measured state cannot see the others (singular observability matrix;
+  the gains are controller design, a SynthesisError since decision 69);
 - ``bounds: auto`` over a region where the uncertainty is undefined (NaN samples were
   skipped and a finite b_min / f_max reported).
 
@@ -16,9 +17,9 @@ import pytest
 import sympy as sp
 
 from smcgen.analysis.bounds import b_min, f_max
-from smcgen.analysis.observer import observer_gains
 from smcgen.cli import main
-from smcgen.errors import AnalysisError
+from smcgen.errors import AnalysisError, SynthesisError
+from smcgen.synthesis.observer import observer_gains
 
 # ---------------------------------------------------------------- observer observability
 
@@ -66,7 +67,7 @@ def _run(argv, capsys):
 
 
 @pytest.mark.parametrize("command", ["analyze", "compile"])
-def test_unobservable_state_is_an_analysis_error(tmp_path, capsys, command):
+def test_unobservable_state_is_a_user_error(tmp_path, capsys, command):
     path = tmp_path / "decoupled_observer.yaml"
     path.write_text(OBSERVER_MODEL)
     argv = [command, str(path)] + (["--out", str(tmp_path / "out")] if command == "compile"
@@ -84,19 +85,19 @@ def test_observable_variant_still_compiles(tmp_path, capsys):
     assert rc == 0, out.err
 
 
-def test_observer_overflowing_observability_matrix_is_an_analysis_error():
+def test_observer_overflowing_observability_matrix_is_a_synthesis_error():
     # entries of C A^k overflow double precision: neither an SVD failure nor "observable"
     x = sp.symbols("x1:5", real=True)
     f = [-x[0] + 1e200 * x[1], -x[1] + 1e200 * x[2], -x[2] + 1e200 * x[3], -x[3]]
-    with pytest.raises(AnalysisError, match="overflows double precision.*remove the observer"):
+    with pytest.raises(SynthesisError, match="overflows double precision.*remove the observer"):
         observer_gains(["x1", "x2", "x3", "x4"], f, list(x), "x1", [-1, -1, -1], 1.0)
 
 
-def test_observer_nan_in_observability_matrix_is_an_analysis_error():
+def test_observer_nan_in_observability_matrix_is_a_synthesis_error():
     # inf - inf in C A^2 gives NaN, on which the rank test raised LinAlgError
     x = sp.symbols("x1:5", real=True)
     f = [1e200 * x[1] + 1e200 * x[2], 1e200 * x[3], -1e200 * x[3], -x[3]]
-    with pytest.raises(AnalysisError, match="observer"):
+    with pytest.raises(SynthesisError, match="observer"):
         observer_gains(["x1", "x2", "x3", "x4"], f, list(x), "x1", [-1, -1, -1], 1.0)
 
 

@@ -9,7 +9,7 @@ import pytest
 MODULES = ["smcgen", "smcgen.errors", "smcgen.symbolic", "smcgen.model.expr",
            "smcgen.model.yamlsafe", "smcgen.model.schema", "smcgen.model.loader",
            "smcgen.analysis.lie", "smcgen.analysis.linear", "smcgen.analysis.tf",
-           "smcgen.analysis.observer", "smcgen.synthesis.integrate", "smcgen.scenario.run",
+           "smcgen.synthesis.observer", "smcgen.synthesis.integrate", "smcgen.scenario.run",
            "smcgen.pipeline", "smcgen.runtime.loader", "smcgen.scenario.montecarlo"]
 
 

@@ -11,10 +11,11 @@ submodule is the public API at the top; it imports only ``errors`` and ``version
 (the rest through ``__getattr__``), which ``test_the_package_root_imports_eagerly_only_the_base``
 checks.
 
-Analysis still reads controller settings (the ε zero assignment of the SEOM and the
-observer design run in ``analysis/__init__.py``; issue 10 item 2 moves them to synthesis).
-That is a data dependency on ``ProcessModel.controller``, not an import, so no edge of the
-graph is excused here: the allow-list below is empty.
+The analysis is about the process only (decision 69): the SEOM's ε zero assignment and
+the observer gains, which depend on controller settings, are designed by
+``synthesis/zeros.py`` and ``synthesis/observer.py``, and the pipeline composes them with
+the analysis for ``smcgen analyze``. No edge of the graph is excused here: the allow-list
+below is empty.
 """
 from __future__ import annotations
 

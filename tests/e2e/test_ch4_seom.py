@@ -8,10 +8,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sp
-from conftest import MODELS, analysis_of
+from conftest import MODELS, analysis_of, design_of
 
-from smcgen.analysis.linear import jacobian_at, vector_at
-from smcgen.analysis.seom import redesign_epsilon
 from smcgen.pipeline import generate, load_model, synthesize
 from smcgen.runtime import build, load
 from smcgen.runtime.reference import ReferenceController
@@ -19,6 +17,7 @@ from smcgen.scenario import run_scenario
 from smcgen.scenario.plant import plant_for_scenario
 from smcgen.sim.closed_loop import run_closed_loop
 from smcgen.sim.metrics import settled_within
+from smcgen.synthesis.zeros import redesign_epsilon
 
 NAME = "ch4_vdv_nonisothermal"
 
@@ -36,7 +35,7 @@ def runs(model, tmp_path_factory):
 
 
 def test_redesign_passes_at_the_first_iteration_for_the_thesis_ranges():
-    r = analysis_of(NAME).seom.redesign
+    r = design_of(NAME).seom.redesign
     assert r.passed and r.iterations == 0
     assert r.epsilon[0] == pytest.approx(-6.2415e-4, rel=1e-4)
     assert r.epsilon[1] == pytest.approx(-2.5991e-3, rel=1e-4)
@@ -53,26 +52,26 @@ def _design_inputs(model):
     df = [sp.sympify(e).xreplace(fixed) for e in ss.df]
     dg = [sp.sympify(e).xreplace(fixed) for e in ss.dg]
     at = {xi: sp.S.Zero for xi in ss.x}
-    return f, g, df, dg, ss.x, at, jacobian_at(f, ss.x, at), vector_at(g, at)
+    return f, g, df, dg, ss.x, at
 
 
 def test_wider_ranges_force_a_shift_and_the_final_epsilon_is_minimum_phase(model):
     an = analysis_of(NAME)
-    f, g, df, dg, x, at, A, B = _design_inputs(model)
+    f, g, df, dg, x, at = _design_inputs(model)
     P = np.array(an.linearization.zero_polynomial)
     wide = {model.symbols["e_f"]: (0.1, 0.3), model.symbols["e_g"]: (0.2, 5.0)}
     thesis = {model.symbols["e_f"]: (0.1, 0.3), model.symbols["e_g"]: (0.2, 0.4)}
     z0 = [-5.0, -122.68]
-    assert redesign_epsilon(f, g, df, dg, x, A, B, an.linearization.C, P, z0, at, thesis,
+    assert redesign_epsilon(f, g, df, dg, x, an.psi, an.linearization.C, P, z0, at, thesis,
                             shift=[0.2, 2.0]).iterations == 0
-    r = redesign_epsilon(f, g, df, dg, x, A, B, an.linearization.C, P, z0, at, wide,
+    r = redesign_epsilon(f, g, df, dg, x, an.psi, an.linearization.C, P, z0, at, wide,
                          shift=[0.2, 2.0], samples=300, seed=3)
     assert r.passed and r.iterations >= 1
     assert [complex(z).real for z in r.zeros] == pytest.approx(
         [-5.0 - 0.2 * r.iterations, -122.68 - 2.0 * r.iterations])
     # independent check of every sample: zeros of the uncertain linearization for y_e
     psi_grads = [np.array([float(sp.diff(p, xi).xreplace(at)) for xi in x])
-                 for p in an.seom.psi]
+                 for p in an.psi.functions]
     ce = an.linearization.C + sum(e * gr for e, gr in zip(r.epsilon, psi_grads))
     rng = np.random.default_rng(11)
     import control

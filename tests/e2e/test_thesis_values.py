@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import analysis_of
+from conftest import analysis_of, design_of
 
 
 def _rel(a, b):
@@ -18,6 +18,7 @@ def _rel(a, b):
 
 class TestChapter4VanDeVusse:
     an = property(lambda self: analysis_of("ch4_vdv_nonisothermal"))
+    se = property(lambda self: design_of("ch4_vdv_nonisothermal").seom)
 
     def test_poles_match_thesis(self):
         poles = sorted(self.an.linearization.poles, key=lambda z: (z.real, z.imag))
@@ -39,24 +40,26 @@ class TestChapter4VanDeVusse:
     @pytest.mark.parametrize("j, thesis", [(0, [-654.7228, -173130.6147]),
                                            (1, [-535.3284, 33842.4452])])
     def test_psi_zero_polynomials(self, j, thesis):
-        q = self.an.seom.psi_zero_polynomials[j]
+        q = self.an.psi.zero_polynomials[j]
         assert _rel(q[0], thesis[0]) < 1e-4 and _rel(q[1], thesis[1]) < 1e-4
         assert q[2] == 0.0   # Q̃_j has no constant term (4.9)
 
     def test_epsilon_from_unshifted_zeros(self):
-        eps = self.an.seom.epsilon
+        eps = self.se.epsilon
         assert _rel(eps[0], -6.2415e-4) < 1e-4
         assert _rel(eps[1], -2.5991e-3) < 1e-4
 
     def test_desired_zeros_keep_lhp_and_mirror_rhp(self):
-        z = sorted(z.real for z in self.an.seom.desired_zeros)
+        z = sorted(z.real for z in self.se.desired_zeros)
         assert _rel(z[0], -122.6824) < 1e-4 and _rel(z[1], -11.1673) < 1e-4
+        # z⁰ is a fact of the process (the analysis); the design took it (no seom.zeros)
+        assert sorted(z.real for z in self.an.psi.default_zeros) == z
         # the assignment really places the zeros of h_e
-        he = sorted(z.real for z in self.an.seom.he_zeros)
+        he = sorted(z.real for z in self.se.he_zeros)
         assert np.allclose(he, z, rtol=1e-8)
 
     def test_singular_time(self):
-        se = self.an.seom
+        se = self.se
         # L_g h(0) = -x2d = -0.9 (4.48); L_g h_e(0) = +0.9 (docs/method.md, Conventions)
         assert se.lgh == pytest.approx(-0.9, rel=1e-12)
         assert se.lghe == pytest.approx(0.9, rel=1e-4)

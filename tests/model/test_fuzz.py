@@ -31,11 +31,10 @@ from conftest import MODELS, TESTS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from smcgen.analysis.report import analysis_json
-from smcgen.errors import AnalysisError, ModelError, SmcgenError
+from smcgen.errors import AnalysisError, ModelError, SmcgenError, SynthesisError
 from smcgen.model.expr import FUNCTIONS, ExprError, parse_expr
 from smcgen.model.loader import load_model_text
-from smcgen.pipeline import analyze
+from smcgen.pipeline import analysis_json, analyze
 
 CORPUS = TESTS / "corpus" / "fuzz"
 SEEDS = sorted(MODELS.glob("*.yaml")) + [TESTS / "models" / "guard_test.yaml"]
@@ -297,7 +296,7 @@ def test_fuzz_corpus(path):
     try:
         out = json.dumps(analysis_json(analyze(load_model_text(path.read_bytes(),
                                                                 path.name))))
-    except (ModelError, AnalysisError) as exc:
+    except (ModelError, AnalysisError, SynthesisError) as exc:
         out = str(exc)
     assert time.perf_counter() - start < DEADLINE_MS / 1000
     for fragment in path.with_suffix(".expected").read_text().splitlines():

@@ -7,6 +7,11 @@ A_r = ∂f_r/∂x_r(0) and C_r = ∂f_m/∂x_r(0) (Appendix D). Appendix D's for
 [k01; k02] = k03 P1ᵀ R_r⁻¹ (b_r − a_r)ᵀ is exactly pole placement of that
 matrix (docs/method.md, Conventions and thesis errata); here it is computed for any n by Ackermann's
 formula on the pair (A_r, C_r).
+
+Controller design (the poles and k̂_0m are settings): the analysis of the process does
+not compute it (docs/architecture-decisions.md, 69). :func:`observer_gains` serves the
+predictor/observer of the synthesis (:mod:`smcgen.synthesis.adaptive`), and
+:func:`observer_design` the report of ``smcgen analyze``.
 """
 from __future__ import annotations
 
@@ -15,9 +20,9 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from smcgen.errors import AnalysisError
+from smcgen.errors import SynthesisError
 
-__all__ = ["ObserverGains", "observer_gains"]
+__all__ = ["ObserverGains", "observer_gains", "observer_design"]
 
 
 @dataclass(frozen=True)
@@ -56,7 +61,7 @@ def _ackermann_output(A: np.ndarray, C: np.ndarray, poles, names=None,
     ...                   ["x2", "x3"], "x1")
     Traceback (most recent call last):
     ...
-    smcgen.errors.AnalysisError: the states x3 are not observable from x1 (the observability \
+    smcgen.errors.SynthesisError: the states x3 are not observable from x1 (the observability \
 matrix of the linearization is singular); measure another state or remove the observer
     """
     n = A.shape[0]
@@ -64,7 +69,7 @@ matrix of the linearization is singular); measure another state or remove the ob
     with np.errstate(all="ignore"):
         O = np.vstack([C @ np.linalg.matrix_power(A, k) for k in range(n)])
     if not np.all(np.isfinite(O)):
-        raise AnalysisError(
+        raise SynthesisError(
             f"the observer gains of {', '.join(names)} from {measured} cannot be computed: the "
             "observability matrix of the linearization overflows double precision (Jacobian "
             f"entries up to {np.max(np.abs(np.concatenate([A.ravel(), C.ravel()]))):.3g}); "
@@ -72,7 +77,7 @@ matrix of the linearization is singular); measure another state or remove the ob
 
     def unobservable():
         states = _unobservable(O, names)
-        return AnalysisError(
+        return SynthesisError(
             f"the states {', '.join(states)} are not observable from {measured} (the "
             "observability matrix of the linearization is singular); measure another state "
             "or remove the observer")
@@ -89,7 +94,7 @@ matrix of the linearization is singular); measure another state or remove the ob
         except np.linalg.LinAlgError:
             raise unobservable() from None
     if not np.all(np.isfinite(L)):
-        raise AnalysisError(
+        raise SynthesisError(
             f"the observer gains of {', '.join(names)} from {measured} are not finite (the "
             "observability matrix of the linearization is nearly singular or badly scaled); "
             "measure another state, rescale the states or remove the observer")
@@ -112,11 +117,11 @@ def observer_gains(states, f, x, measured: str, poles, switching_gain: float) ->
     """
     states = list(states)
     if measured not in states:
-        raise AnalysisError(f"observer.measured '{measured}' is not a state")
+        raise SynthesisError(f"observer.measured '{measured}' is not a state")
     m = states.index(measured)
     rest = [i for i in range(len(states)) if i != m]
     if len(poles) != len(rest):
-        raise AnalysisError(f"observer.poles needs {len(rest)} values (one per unmeasured "
+        raise SynthesisError(f"observer.poles needs {len(rest)} values (one per unmeasured "
                             f"state), got {len(poles)}")
     at0 = {xi: sp.S.Zero for xi in x}
     J = sp.Matrix(f).jacobian(sp.Matrix(x)).xreplace(at0).evalf(30)
@@ -130,3 +135,19 @@ def observer_gains(states, f, x, measured: str, poles, switching_gain: float) ->
         gains[states[idx]] = float(switching_gain * L[i])
     ordered = {s: gains[s] for s in states}
     return ObserverGains(measured, tuple(poles), float(switching_gain), ordered, A_r, C_r)
+
+
+def observer_design(model, spec) -> ObserverGains:
+    """The gains of a controller's ``observer`` section ``spec`` (``measured``, ``poles``,
+    ``switching_gain``) for the nominal process of ``model`` (a state-space ProcessModel);
+    without ``measured``, the model's single measured state."""
+    ss = model.state_space
+    measured = spec.get("measured")
+    if measured is None:
+        if len(model.measured) != 1:
+            raise SynthesisError("controller.observer: name the measured state "
+                                 "(observer.measured) or list exactly one under 'measured'")
+        measured = model.measured[0]
+    nominal = model.nominal_values()
+    f = [sp.sympify(e).xreplace(nominal) for e in ss.f]
+    return observer_gains(ss.states, f, ss.x, measured, spec["poles"], spec["switching_gain"])
