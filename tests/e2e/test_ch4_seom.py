@@ -85,6 +85,28 @@ def test_wider_ranges_force_a_shift_and_the_final_epsilon_is_minimum_phase(model
         assert all(z.real < 0 for z in zs)
 
 
+def test_a_scenario_override_of_the_seom_zeros_changes_epsilon(model):
+    """ε is controller design (decision 69): a scenario's ``seom.zeros`` (and ``shift``,
+    ``samples``, ``max_iterations``) reaches the zero assignment of the law it compiles."""
+    from smcgen.model import load_model_text
+    text = (MODELS / f"{NAME}.yaml").read_text()
+    assert "\nscenarios:\n" in text
+    text = text.replace("\nscenarios:\n", "\nscenarios:\n  other_zeros:\n    horizon: 0.01\n"
+                        "    controller: {seom: {zeros: [-5.0, -122.68], samples: 50}}\n", 1)
+    m = load_model_text(text, f"{NAME}.yaml")
+    over = m.scenarios["other_zeros"]["controller"]
+    base = synthesize(m).settings["seom"]
+    law = synthesize(m, over).settings["seom"]
+    assert [z[0] for z in law["desired_zeros"]] == pytest.approx([-5.0, -122.68])
+    assert law["epsilon"] != pytest.approx(base["epsilon"], rel=1e-3)
+    from smcgen.pipeline import design
+    se = design(analysis_of(NAME), over).seom
+    assert list(law["epsilon"]) == list(se.epsilon) and se.redesign.samples == 50 + 4
+    assert list(base["epsilon"]) == list(design_of(NAME).seom.epsilon)
+    # the assignment places the overriding zeros: the zeros of P̃ + Σ ε_j Q̃_j
+    assert sorted(z.real for z in se.he_zeros) == pytest.approx([-122.68, -5.0], rel=1e-8)
+
+
 def test_observer_places_the_reduced_error_poles(model):
     for name, sc in model.scenarios.items():
         obs = (sc.get("controller") or {}).get("observer")
