@@ -57,7 +57,7 @@ class SeomDesign:
     b_min_hat: float | None          # the controller's b̂_min, if given
     b_min_hat_lost_time: float | None  # first t with b_min(t) < b̂_min
     note: str | None
-    redesign: object = None          # Redesign, when uncertain ranges were checked
+    redesign: Redesign | None = None  # when uncertain ranges were checked
 
 
 def assign_zeros(P: np.ndarray, Q: list, zeros: list) -> tuple[np.ndarray, np.ndarray]:
