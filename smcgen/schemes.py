@@ -214,7 +214,7 @@ def get_scheme(name) -> Scheme:
     Traceback (most recent call last):
     ...
     smcgen.errors.SynthesisError: scheme pid is not implemented (available: adaptive_smc, \
-decentralized_smc, fopdt_smc, seom_smc, smc_nfc, sopdt_smc)
+decentralized_smc, fopdt_smc, nmp_smc, seom_smc, smc_nfc, sopdt_smc)
     """
     try:
         return REGISTRY[SchemeName(name)]

@@ -260,7 +260,7 @@ class GainSettings(Settings):
 
 @dataclass(frozen=True, kw_only=True)
 class SeomOptions(Settings):
-    """``seom:`` the statically equivalent output (ch. 4; read by the analysis too)."""
+    """``seom:`` the statically equivalent output (ch. 4; designed by synthesis.zeros)."""
 
     zeros: object = setting(None, schema={"oneOf": [{"const": "auto"}, {
         "type": "array", "items": _stable, "minItems": 1}]},
@@ -270,7 +270,7 @@ class SeomOptions(Settings):
                                   doc="shifts of the ε-redesign (Fig. 4.2)")
     lambda_s: float | None = setting(None, schema=_nonneg, unit="1/time unit",
                                      doc="decay rate of the SEOM, y_s -> y (4.11); default "
-                                     "analysis.seom.DEFAULT_LAMBDA_S",
+                                     "synthesis.zeros.DEFAULT_LAMBDA_S",
                                      check=_check_number(_nonnegative))
     # bounded so that the ε-redesign ends: each sample solves a polynomial
     samples: int | None = setting(None, schema={"type": "integer", "minimum": 1,

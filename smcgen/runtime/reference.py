@@ -240,7 +240,9 @@ class NmpReference(ReferenceController):
             try:
                 xhat = self._predict(x)
                 he, a, b = (float(v) for v in self._law(xhat, [1.0]))
-                eo = self.r - float(self._out(x)[0])
+                out = self._out
+                assert out is not None          # nmp_smc always has its output function
+                eo = self.r - float(out(x)[0])
                 re = c["GS"] * self.r + c["KO"] * self.sigma_o
                 delta = he - re
             except (OverflowError, ValueError, ZeroDivisionError):

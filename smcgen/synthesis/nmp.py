@@ -44,9 +44,10 @@ from itertools import product
 import numpy as np
 import sympy as sp
 
+from smcgen.analysis import process_psi
 from smcgen.analysis.bounds import b_min as compute_b_min
 from smcgen.analysis.lie import lie_derivative
-from smcgen.analysis.seom import assign_zeros, desired_zeros_default
+from smcgen.analysis.seom import desired_zeros_default
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw, ExprFunction, StateField
 from smcgen.schemes import SchemeName
@@ -54,6 +55,7 @@ from smcgen.settings import AUTO, NmpSettings
 from smcgen.symbolic import numeric_function
 from smcgen.synthesis.adaptive import assemble, resolve_settings, surface
 from smcgen.synthesis.defaults import integral_rate
+from smcgen.synthesis.zeros import assign_zeros
 
 __all__ = ["synthesize_nmp", "AuxiliaryOutput", "auxiliary_output", "OUTER_FRACTION",
            "ZERO_MOVE", "MAX_ZERO_MOVES"]
@@ -113,13 +115,13 @@ def _lg_range(lg_he, x, grid, nominal: dict, corners: list) -> tuple:
 def auxiliary_output(an: Analysis, given_zeros, f, g, dg, h, x) -> AuxiliaryOutput:
     """ε and h_e with L_g h_e of one sign over the region (module docstring)."""
     model = an.model
-    se = an.seom
     lin = an.linearization
-    if se is None or not se.psi:
+    if len(x) < 2:
         raise SynthesisError("nmp_smc needs at least two states (the auxiliary output "
                              "h_e = h + Σ ε_j Ψ_j, 4.4)")
+    psi = an.psi if an.psi is not None else process_psi(model, lin.zeros)
     P = np.asarray(lin.zero_polynomial, float)
-    Q = [np.asarray(q, float) for q in se.psi_zero_polynomials]
+    Q = [np.asarray(q, float) for q in psi.zero_polynomials]
     zeros = [complex(z) for z in lin.zeros]
     n = len(x)
     if given_zeros in (None, AUTO):
@@ -152,7 +154,7 @@ def auxiliary_output(an: Analysis, given_zeros, f, g, dg, h, x) -> AuxiliaryOutp
             eps, _ = assign_zeros(P, Q, z)
         except (np.linalg.LinAlgError, ValueError) as exc:
             raise SynthesisError(f"zero assignment (4.6)-(4.7) failed: {exc}") from None
-        he = h + sp.Add(*[float(e) * p for e, p in zip(eps, se.psi)])
+        he = h + sp.Add(*[float(e) * p for e, p in zip(eps, psi.functions)])
         lg_he = lie_derivative(he, g, x)
         corners = []
         if unc and any(d != 0 for d in dg):

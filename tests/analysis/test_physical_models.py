@@ -27,6 +27,7 @@ from conftest import MODELS, analysis_of
 from scipy.optimize import fsolve
 from scipy.signal import ss2tf
 
+import smcgen.pipeline
 from smcgen.cli import main
 from smcgen.scenario.plant import plant_for_scenario
 
@@ -237,7 +238,8 @@ def test_chemostat_output_is_non_minimum_phase(capsys):
     assert same_roots(an.linearization.poles, poles, rtol=1e-6)
     assert same_roots(an.linearization.zeros, zeros, rtol=1e-6)
     assert printed(an.linearization.zeros[0].real) == "0.976087"
-    assert an.seom is not None and an.seom.redesign.passed
+    se = smcgen.pipeline.design(an).seom
+    assert se is not None and se.redesign.passed
 
     obj = analyze_json("chemostat_nmp", capsys)
     assert obj["minimum_phase"] is False and obj["recommended_scheme"] in ("seom_smc",

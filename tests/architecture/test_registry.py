@@ -25,20 +25,21 @@ from smcgen.settings import (
 TEMPLATES = ROOT / "smcgen" / "codegen" / "templates"
 
 
-def test_registry_lists_the_six_schemes_with_their_flags():
+def test_registry_lists_the_seven_schemes_with_their_flags():
     assert {s.value for s in REGISTRY} == {"adaptive_smc", "seom_smc", "sopdt_smc",
-                                           "fopdt_smc", "decentralized_smc", "smc_nfc"}
+                                           "fopdt_smc", "decentralized_smc", "smc_nfc",
+                                           "nmp_smc"}
     assert all(REGISTRY[n].name is n for n in REGISTRY)
     tracking = {n.value for n, s in REGISTRY.items() if s.tracks_setpoint}
     assert tracking == {"sopdt_smc", "fopdt_smc", "decentralized_smc", "adaptive_smc",
-                        "seom_smc"}
+                        "seom_smc", "nmp_smc"}
     assert {n.value for n, s in REGISTRY.items() if s.multi_loop} == {"decentralized_smc"}
     ss, tf, tm = ProcessKind.STATE_SPACE, ProcessKind.TRANSFER_FUNCTION, \
         ProcessKind.TRANSFER_MATRIX
     kinds = {n.value: s.process_kinds for n, s in REGISTRY.items()}
     assert kinds == {"adaptive_smc": {ss}, "seom_smc": {ss}, "smc_nfc": {ss},
                      "sopdt_smc": {ss, tf}, "fopdt_smc": {ss, tf},
-                     "decentralized_smc": {tm}}
+                     "decentralized_smc": {tm}, "nmp_smc": {ss}}
 
 
 @pytest.mark.parametrize("name", list(SchemeName))
