@@ -30,6 +30,7 @@ import sympy as sp
 from smcgen.analysis import process_psi
 from smcgen.analysis.linear import polynomial_roots
 from smcgen.analysis.seom import PsiAnalysis
+from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis
 from smcgen.symbolic import numeric_function
 
@@ -191,7 +192,17 @@ class Redesign:
 
 
 def _numerator_roots(A: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Zeros of c (sI − A)^{-1} b via det(sI − A + b c) − det(sI − A) (numerically)."""
+    """Zeros of c (sI − A)^{-1} b via det(sI − A + b c) − det(sI − A) (numerically).
+
+    The zeros do not depend on the scale of c, which is normalised first: an output like
+    T**50 has a gradient of 1e129, whose eigenvalue products overflow a double."""
+    scale = float(np.max(np.abs(c))) if len(c) else 0.0
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(b)) and math.isfinite(scale)):
+        raise SynthesisError("the ε-redesign (Fig. 4.2) met a linearization that is not "
+                             "finite at an uncertain-parameter sample; narrow the `uncertain` "
+                             "ranges or rescale the output")
+    if scale > 0:
+        c = c / scale
     num = np.poly(A - np.outer(b, c)) - np.poly(A)
     return polynomial_roots(num[1:] if len(num) > 1 else num)
 

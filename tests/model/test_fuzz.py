@@ -247,6 +247,10 @@ _X_MODEL = ("smcgen: 1\nname: m\nparameters: {k: 0.5, n: 3}\nstates: {x: 1.0, y:
             "  y: -y + x - x_op\n")
 _SETTINGS = dict(deadline=DEADLINE_MS, suppress_health_check=list(HealthCheck),
                  derandomize=True, database=None)
+#: The long runs share the machine with other work for tens of minutes: a deadline four
+#: times longer still catches a hang or a blow-up, not a busy core (the 20 000-example
+#: run once took 8.1 s on an input that takes 2 s alone).
+_SLOW_SETTINGS = {**_SETTINGS, "deadline": 4 * DEADLINE_MS}
 
 
 @settings(max_examples=300, **_SETTINGS)
@@ -268,14 +272,14 @@ def test_fuzz_model_documents(text):
 
 
 @pytest.mark.slow
-@settings(max_examples=SLOW_EXAMPLES, **_SETTINGS)
+@settings(max_examples=SLOW_EXAMPLES, **_SLOW_SETTINGS)
 @given(expressions(list(_X)))
 def test_fuzz_expressions_long(text):
     run_expression(text, _X)
 
 
 @pytest.mark.slow
-@settings(max_examples=SLOW_EXAMPLES, **_SETTINGS)
+@settings(max_examples=SLOW_EXAMPLES, **_SLOW_SETTINGS)
 @given(model_documents())
 def test_fuzz_model_documents_long(text):
     run_model(text)
