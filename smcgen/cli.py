@@ -242,35 +242,43 @@ def _resolved_settings(an):
     from smcgen.pipeline import synthesize
     from smcgen.schemes import scheme_names
     if an.model.controller is None or an.model.controller.get("scheme") not in scheme_names():
-        return None, None
+        return None, None, []
     try:
         law = synthesize(an)
     except SmcgenError as exc:
-        return None, f"controller settings not resolved: {exc}"
+        return None, f"controller settings not resolved: {exc}", []
     settings = thaw(law.settings)
     settings.pop("scheme", None)
     for key in ("title", "time_unit"):
         settings.pop(key, None)
-    return settings, None
+    return settings, None, list(law.notes)
 
 
 def _analyze(args) -> int:
     from smcgen.pipeline import analysis_json, analysis_text, analyze, load_model
     an = analyze(load_model(args.model))
-    settings, note = _resolved_settings(an)
+    settings, note, law_notes = _resolved_settings(an)
     if args.json:
         obj = analysis_json(an)
         if settings is not None:
             obj["controller"]["settings"] = settings
+            obj["controller"]["notes"] = law_notes
         if note:
             obj["notes"].append(note)
         sys.stdout.write(json.dumps(obj, indent=2, allow_nan=False, default=float) + "\n")
     else:
         sys.stdout.write(analysis_text(an))
         if settings is not None:
+            derived = settings.pop("derived", None) or {}
             sys.stdout.write("Controller settings used (defaults filled):\n")
             for k, v in settings.items():
                 sys.stdout.write(f"  {k}: {v}\n")
+            if derived:
+                sys.stdout.write("Derived from the model's scales (docs/tuning.md):\n")
+                for k, rule in derived.items():
+                    sys.stdout.write(f"  {k}: {rule}\n")
+            for text in law_notes:
+                sys.stdout.write(f"Design note: {text}\n")
         if note:
             sys.stdout.write(f"Note: {note}\n")
     return 0

@@ -165,7 +165,9 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
             notes.append(f"b_min = 1 - sup|Δa/a| = {bm.value:.4g} <= 0 over the {bm.over}: the "
                          "uncertainty in the input gain is too large for the sliding law (3.17)")
     steady = _steady_state(model, f, x, notes)
-    rec = "adaptive_smc" if mp else "seom_smc"
+    # a non-minimum-phase output: nmp_smc holds the auxiliary output for all time (the
+    # thesis's seom_smc reaches its singular time t*, docs/method.md)
+    rec = "adaptive_smc" if mp else "nmp_smc"
     return Analysis(model=model, relative_degree=rd.rho, lg_at_op=rd.lg_at_op, kappa=kappa, w=w,
                     matching=matching, lie=rd.lf, linearization=lin, minimum_phase=mp,
                     normal_form=nf, psi=psi, b_min=bm,

@@ -149,6 +149,31 @@ def _poly(coeffs) -> str:
     return " ".join(terms).lstrip("+") or "0"
 
 
+def _stability_verdict(an) -> list:
+    """The open-loop stability part of the verdict: which predictor, and why."""
+    poles = [complex(p) for p in an.linearization.poles]
+    unstable = [p for p in poles if p.real > 0]
+    delay = an.model.delay
+    unit = an.model.time_unit
+    if not unstable:
+        return [("Open loop: stable" + (f"; the input delay θ = {delay:g} {unit} is compensated "
+                 "by the thesis predictor (3.20)" if delay > 0 else "") + ".")]
+    p = max(q.real for q in unstable)
+    line = (f"Open loop: UNSTABLE (pole {p:+.4g} 1/{unit}). The thesis predictor (3.20) "
+            "integrates the model open loop and diverges on such a process (the Smith-"
+            "predictor limitation)")
+    if delay > 0:
+        line += (f"; the predictor is the re-anchored one (predictor.form: auto): the model "
+                 f"integrated from the measured state over the commands in flight. p θ = "
+                 f"{p * delay:.3g}")
+        line += (" < 1: the delay leaves room for the loop to act faster than the pole."
+                 if p * delay < 1 else " >= 1: the delay is too long for any feedback to "
+                 "act faster than the unstable pole; expect poor robustness.")
+    else:
+        line += "; without input delay no predictor is needed."
+    return [line]
+
+
 def analysis_text(an: Analysis, design: ControllerDesign | None = None) -> str:
     """A readable report: what the process is and what that means for the scheme, with the
     controller's ``design`` (SEOM, observer) when given."""
@@ -204,11 +229,15 @@ def analysis_text(an: Analysis, design: ControllerDesign | None = None) -> str:
         if an.minimum_phase:
             L.append("Verdict: MINIMUM PHASE. The zero dynamics are stable, so input-output "
                      "linearization is internally stable: the ch. 3 scheme adaptive_smc "
-                     "(predictor + adaptive sliding mode) applies directly.")
+                     "(predictor + adaptive sliding mode) applies.")
         else:
             L.append("Verdict: NON-MINIMUM PHASE (zeros in the right half-plane). Inverting "
-                     "this output would destabilize the internal dynamics: use seom_smc, "
-                     "which controls a statically equivalent output y_s (ch. 4).")
+                     "this output would destabilize the internal dynamics: use nmp_smc, "
+                     "which keeps the sliding loop on a minimum-phase auxiliary output y_e "
+                     "for all time and removes the offset of y with an outer integral loop "
+                     "(the thesis's seom_smc blends y_e into y and breaks at its singular "
+                     "time, ch. 4).")
+        L += _stability_verdict(an)
         se = design.seom
         if se is not None:
             L.append("")
