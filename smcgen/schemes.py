@@ -61,6 +61,7 @@ class Status(IntFlag):
     BAD_MEASUREMENT = 1   # non-finite/out-of-range measurement or intermediate: held
     SATURATED = 2         # command clipped to the input limits
     A_GUARD = 4           # |a(x̂)| below its guard: divided by ±guard instead
+    BLEND_HELD = 8        # seom_smc: the blend e^{-λ_s t} is held before the singular time
 
     @classmethod
     def c_defines(cls, name: str) -> str:
@@ -84,7 +85,7 @@ class Status(IntFlag):
         Examples
         --------
         >>> Status.describe()
-        '1 bad measurement held, 2 saturated, 4 division guard'
+        '1 bad measurement held, 2 saturated, 4 division guard, 8 SEOM blend held'
         """
         return ", ".join(f"{int(m)} {_STATUS_SHORT[str(m.name)]}" for m in cls)
 
@@ -95,9 +96,11 @@ _STATUS_DOC = {
                         "the last command is held"),
     "SATURATED": ("the command was clipped to the input limits",),
     "A_GUARD": ("|a(x^)| below its guard: bounded fallback, no division by ~0",),
+    "BLEND_HELD": ("seom_smc: the SEOM blend exp(-lambda_s t) is held before the",
+                   "singular time (y_s stays a fixed statically equivalent output)"),
 }
 _STATUS_SHORT = {"BAD_MEASUREMENT": "bad measurement held", "SATURATED": "saturated",
-                 "A_GUARD": "division guard"}
+                 "A_GUARD": "division guard", "BLEND_HELD": "SEOM blend held"}
 
 
 def _resolve(ref: str):

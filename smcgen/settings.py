@@ -272,6 +272,11 @@ class SeomOptions(Settings):
                                      doc="decay rate of the SEOM, y_s -> y (4.11); default "
                                      "synthesis.zeros.DEFAULT_LAMBDA_S",
                                      check=_check_number(_nonnegative))
+    hold: float | None = setting(0.1, schema={"type": "number", "minimum": 0,
+                                              "exclusiveMaximum": 1}, null=None,
+                                 doc="hold the blend e^{-λ_s t} once |L_g h_s(0, t)| falls to "
+                                 "this fraction of |L_g h_e(0)| (before the singular time); "
+                                 "0 or null: never hold", check=_check_number(_nonnegative))
     # bounded so that the ε-redesign ends: each sample solves a polynomial
     samples: int | None = setting(None, schema={"type": "integer", "minimum": 1,
                                                 "maximum": 100_000},

@@ -20,6 +20,8 @@
  *                                   the last command is held
  *   ch5_cstr_STATUS_SATURATED        the command was clipped to the input limits
  *   ch5_cstr_STATUS_A_GUARD          |a(x^)| below its guard: bounded fallback, no division by ~0
+ *   ch5_cstr_STATUS_BLEND_HELD       seom_smc: the SEOM blend exp(-lambda_s t) is held before the
+ *                                   singular time (y_s stays a fixed statically equivalent output)
  *
  * State layout (ch5_cstr_state; deviation units are value minus operating point):
  *   xs[3]: x*: delay-free model prediction (3.20a), deviation units
@@ -81,6 +83,7 @@ extern "C" {
 #define ch5_cstr_STATUS_BAD_MEASUREMENT 1
 #define ch5_cstr_STATUS_SATURATED 2
 #define ch5_cstr_STATUS_A_GUARD 4
+#define ch5_cstr_STATUS_BLEND_HELD 8
 
 typedef struct {
     double xs[3];  /* x*: delay-free model prediction (3.20a), deviation units */

@@ -20,6 +20,8 @@
  *                                   the last command is held
  *   ex2_1_fopdt_STATUS_SATURATED        the command was clipped to the input limits
  *   ex2_1_fopdt_STATUS_A_GUARD          |a(x^)| below its guard: bounded fallback, no division by ~0
+ *   ex2_1_fopdt_STATUS_BLEND_HELD       seom_smc: the SEOM blend exp(-lambda_s t) is held before the
+ *                                   singular time (y_s stays a fixed statically equivalent output)
  *
  * State layout (ex2_1_fopdt_state; deviation units are value minus operating point):
  *   xs[1]: x*: delay-free model prediction (2.3)
@@ -55,6 +57,7 @@ extern "C" {
 #define ex2_1_fopdt_STATUS_BAD_MEASUREMENT 1
 #define ex2_1_fopdt_STATUS_SATURATED 2
 #define ex2_1_fopdt_STATUS_A_GUARD 4
+#define ex2_1_fopdt_STATUS_BLEND_HELD 8
 
 typedef struct {
     double xs[1];  /* x*: delay-free model prediction (2.3) */

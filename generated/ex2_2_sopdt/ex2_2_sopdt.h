@@ -20,6 +20,8 @@
  *                                   the last command is held
  *   ex2_2_sopdt_STATUS_SATURATED        the command was clipped to the input limits
  *   ex2_2_sopdt_STATUS_A_GUARD          |a(x^)| below its guard: bounded fallback, no division by ~0
+ *   ex2_2_sopdt_STATUS_BLEND_HELD       seom_smc: the SEOM blend exp(-lambda_s t) is held before the
+ *                                   singular time (y_s stays a fixed statically equivalent output)
  *
  * State layout (ex2_2_sopdt_state; deviation units are value minus operating point):
  *   xs[2]: x*: delay-free model prediction (2.3)
@@ -55,6 +57,7 @@ extern "C" {
 #define ex2_2_sopdt_STATUS_BAD_MEASUREMENT 1
 #define ex2_2_sopdt_STATUS_SATURATED 2
 #define ex2_2_sopdt_STATUS_A_GUARD 4
+#define ex2_2_sopdt_STATUS_BLEND_HELD 8
 
 typedef struct {
     double xs[2];  /* x*: delay-free model prediction (2.3) */

@@ -22,6 +22,8 @@
  *                                   the last command is held
  *   ex2_5_wood_berry_STATUS_SATURATED        the command was clipped to the input limits
  *   ex2_5_wood_berry_STATUS_A_GUARD          |a(x^)| below its guard: bounded fallback, no division by ~0
+ *   ex2_5_wood_berry_STATUS_BLEND_HELD       seom_smc: the SEOM blend exp(-lambda_s t) is held before the
+ *                                   singular time (y_s stays a fixed statically equivalent output)
  *
  * State layout (ex2_5_wood_berry_state; deviation units are value minus operating point):
  *   xs[2]: x2*: delay-free model output of each loop (2.24)
@@ -57,6 +59,7 @@ extern "C" {
 #define ex2_5_wood_berry_STATUS_BAD_MEASUREMENT 1
 #define ex2_5_wood_berry_STATUS_SATURATED 2
 #define ex2_5_wood_berry_STATUS_A_GUARD 4
+#define ex2_5_wood_berry_STATUS_BLEND_HELD 8
 
 typedef struct {
     double xs[2];  /* x2*: delay-free model output of each loop (2.24) */

@@ -19,12 +19,13 @@ from smcgen.synthesis.integrate import rk4
 
 __all__ = ["ReferenceController", "NmpReference", "LinearReference", "DecentralizedReference",
            "make_reference", "hold_and_clip", "STATUS_BAD_MEASUREMENT", "STATUS_SATURATED",
-           "STATUS_A_GUARD"]
+           "STATUS_A_GUARD", "STATUS_BLEND_HELD"]
 
 # the status bits (defined once, smcgen.schemes.Status), under their former names
 STATUS_BAD_MEASUREMENT = Status.BAD_MEASUREMENT
 STATUS_SATURATED = Status.SATURATED
 STATUS_A_GUARD = Status.A_GUARD
+STATUS_BLEND_HELD = Status.BLEND_HELD
 
 
 def hold_and_clip(cmd: float, valid: bool, flags: int, u_last: float, c) -> tuple:
@@ -174,8 +175,11 @@ class ReferenceController(NonlinearReferenceBase):
             if self._obs is not None:
                 x = list(self.xo)      # the observer's estimate replaces the measurement (4.57)
             try:
-                xhat = self._predict(x)
                 e = math.exp(-c["LAMBDA_S"] * self.t)
+                if e < c.get("EHOLD", 0.0):
+                    e = c["EHOLD"]
+                    flags |= STATUS_BLEND_HELD
+                xhat = self._predict(x)
                 d0, a, b = (float(v) for v in self._law(xhat, [e]))
                 delta = d0 - c["C1"] * self.r
                 if use_int and self._out is not None:

@@ -291,12 +291,21 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
             baselines[label] = (bres, _finite_metrics(bmet, name, label, warnings))
     settings["baselines"] = baselines
     seom_info = settings.get("seom") or {}
+    t_hold = seom_info.get("hold_time")
     for key, what in (("margin_lost_time", "the SEOM's b_min margin is lost"),
                       ("singular_time", "L_g h_s(0, t) vanishes (singular time)")):
         t_crit = seom_info.get(key)
         if t_crit is not None and seom_info.get("lambda_s", 0) > 0 and horizon >= t_crit:
+            if t_hold is not None and t_hold < t_crit:
+                continue       # the blend is held before (the note below)
             warnings.append(f"scenario {name}: horizon {horizon:g} reaches t = {t_crit:.3g} "
                             f"{model.time_unit}, where {what}")
+    if t_hold is not None and horizon >= t_hold:
+        warnings.append(f"scenario {name}: the SEOM blend is held from t = {t_hold:.3g} "
+                        f"{model.time_unit} (status bit 8), before its singular time "
+                        f"{seom_info.get('singular_time'):.3g}: from then y_s is a fixed "
+                        "statically equivalent output, whose offset under model mismatch "
+                        "the hold keeps (nmp_smc removes it with its outer loop)")
     settings["warnings"] = warnings
     return res, met, settings
 

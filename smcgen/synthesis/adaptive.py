@@ -409,7 +409,7 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
                           "LAMBDA_S": float(lambda_s), "LEAK": leakage, "DEADZONE": dead_zone,
                           "KAPPA": kappa, "C1": float(c[0]), "CI": sf.c0,
                           "YOP": float(ss.output_op), "RLO": rlo, "RHI": rhi,
-                          **(extra_constants or {})}),
+                          "EHOLD": 0.0, **(extra_constants or {})}),
         int_constants=freeze({"NX": len(x), "NY": len(meas_idx), "NU": 1, "NBUF": po.nbuf,
                               "DELAY_STEPS": steps, "USE_PRED": int(use_pred),
                               "USE_OBS": int(observer is not None),

@@ -20,6 +20,7 @@ L_g h_e have opposite signs: the division guard of the generated step handles it
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import sympy as sp
@@ -89,10 +90,32 @@ def synthesize_seom(an: Analysis, overrides: Mapping | None = None) -> Controlle
                   for s, xs in zip(ss.states, x) if s in model.region}
         bmin_auto = compute_b_min(a.xreplace({E: 1}), da.xreplace({E: 1}), x, region,
                                   unc_boxes, nominal)
+    e_hold, t_hold = blend_hold(se.lgh, se.lghe, lam, settings.seom.hold)
     seom_info = {"epsilon": list(se.epsilon), "lambda_s": lam,
                  "desired_zeros": [[complex(z).real, complex(z).imag] for z in se.desired_zeros],
-                 "singular_time": se.singular_time, "margin_lost_time": se.margin_lost_time}
+                 "singular_time": se.singular_time, "margin_lost_time": se.margin_lost_time,
+                 "hold_time": t_hold, "hold_blend": e_hold}
     law = assemble(an, settings, SchemeName.SEOM, sf, delta=c[0] * hs, a=a, b=b, da=da, db=db,
                    lambda_s=lam, b_min_auto=bmin_auto, output=h,
-                   extra_settings={"seom": seom_info})
+                   extra_settings={"seom": seom_info}, extra_constants={"EHOLD": e_hold})
     return law
+
+
+def blend_hold(lgh: float, lghe: float | None, lam: float, fraction) -> tuple:
+    """(E_hold, t_hold): where the blend E = e^{-λ_s t} is held so that L_g h_s(0, t) =
+    L_g h(0) + (L_g h_e(0) − L_g h(0)) E keeps the sign of L_g h_e(0) and at least
+    ``fraction`` of its size: E_hold = (f L_g h_e − L_g h)/(L_g h_e − L_g h). Only when
+    L_g h and L_g h_e have opposite signs (a singular time exists); else (0, None).
+
+    Examples
+    --------
+    >>> e, t = blend_hold(-0.9, 0.9, 0.3, 0.1)      # ch. 4: t* = ln 2/0.3 = 2.31 h
+    >>> round(e, 4), round(t, 3)
+    (0.55, 1.993)
+    >>> blend_hold(-0.9, 0.9, 0.3, None)
+    (0.0, None)
+    """
+    if (not fraction or lghe is None or lam <= 0 or lgh * lghe >= 0):
+        return 0.0, None
+    e_hold = (float(fraction) * lghe - lgh) / (lghe - lgh)
+    return e_hold, -math.log(e_hold) / lam

@@ -95,8 +95,9 @@ def test_status_bits_equal_the_headers_defines():
 
 
 def test_status_is_one_flag_per_bit():
-    assert [int(m) for m in Status] == [1, 2, 4]
-    assert Status.describe() == "1 bad measurement held, 2 saturated, 4 division guard"
+    assert [int(m) for m in Status] == [1, 2, 4, 8]
+    assert Status.describe() == ("1 bad measurement held, 2 saturated, 4 division guard, "
+                                 "8 SEOM blend held")
     from smcgen.runtime import reference
     assert reference.STATUS_A_GUARD is Status.A_GUARD
 

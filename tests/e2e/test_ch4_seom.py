@@ -218,20 +218,46 @@ def test_physical_kinetic_change_is_reported(runs):
 def test_singular_time_warning(runs):
     _, _, settings = runs["nominal"]
     assert any("b_min margin is lost" in w for w in settings["warnings"])
-    assert not any("singular time" in w for w in settings["warnings"])   # 2 h < 2.31 h
+    assert not any("vanishes" in w for w in settings["warnings"])   # 2 h < 2.31 h
+    # the 2 h horizon passes the hold at 1.993 h (seom.hold = 0.1): said, with its bit
+    assert any("blend is held from t = 1.99" in w for w in settings["warnings"])
 
 
-def test_running_into_the_singular_time_is_guarded(model, tmp_path):
-    """Past t* = 2.31 h, L_g h_s(0, t) = 0: the step flags the guard and stays bounded."""
+def test_the_blend_is_held_before_the_singular_time(model, tmp_path):
+    """Past t* = 2.31 h, L_g h_s(0, t) would vanish. With seom.hold = 0.1 (the default) the
+    blend e^{-λ_s t} is held where L_g h_s(0, t) = 0.1 L_g h_e(0): E = (0.09 + 0.9)/1.8 =
+    0.55, t = ln(1/0.55)/0.3 = 1.993 h (L_g h(0) = −0.9, L_g h_e(0) = 0.9, the thesis's
+    numbers): from there bit 8 is set and the division guard never fires."""
     from dataclasses import replace
 
     from smcgen.ir import freeze, thaw
     sc = thaw(model.scenarios)
     sc["long"] = {**sc["nominal"], "horizon": 2.6}
     res, met, settings = run_scenario(replace(model, scenarios=freeze(sc)), "long", tmp_path)
+    t_hold = np.log(1.8 / 0.99) / 0.3
+    assert settings["seom"]["hold_time"] == pytest.approx(t_hold, rel=2e-3)
+    held = (res.status & 8) != 0
+    assert not np.any(held[res.t < t_hold - 2e-3]) and np.all(held[res.t > t_hold + 2e-3])
+    assert not np.any(res.status & 4)                      # no division guard: a stays away
+    assert np.all(np.isfinite(res.u))
+    lo, hi = settings["input_limits"]
+    assert res.u.min() >= lo - 1e-12 and res.u.max() <= hi + 1e-12
+
+
+def test_running_into_the_singular_time_without_hold_is_guarded(model, tmp_path):
+    """seom: {hold: null} runs the thesis's blend into t*: the step flags the guard there
+    and stays bounded."""
+    from dataclasses import replace
+
+    from smcgen.ir import freeze, thaw
+    sc = thaw(model.scenarios)
+    sc["long"] = {**sc["nominal"], "horizon": 2.6, "controller": {"seom": {"hold": None}}}
+    res, met, settings = run_scenario(replace(model, scenarios=freeze(sc)), "long", tmp_path)
     assert any("singular time" in w for w in settings["warnings"])
+    assert settings["seom"]["hold_time"] is None
     near = (res.t > 2.2) & (res.t < 2.45)
     assert np.any(res.status[near] & 4)                    # division guard around t*
+    assert not np.any(res.status & 8)
     assert np.all(np.isfinite(res.u))
     lo, hi = settings["input_limits"]
     assert res.u.min() >= lo - 1e-12 and res.u.max() <= hi + 1e-12
