@@ -21,6 +21,7 @@ r/K at steady state.
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import numpy as np
@@ -30,6 +31,7 @@ from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw, ProcessKind, StateField, freeze
 from smcgen.schemes import SchemeName, get_scheme
 from smcgen.settings import LinearSettings, merge_settings
+from smcgen.synthesis.defaults import TimeScales, surface_rate
 from smcgen.synthesis.guards import check_buffer, output_window
 
 __all__ = ["synthesize_linear", "design_parameters"]
@@ -58,6 +60,24 @@ def design_parameters(an: Analysis, scheme: str) -> dict:
         return {"K": eq["K"], "tau": eq["tau"], "zeta": eq["zeta"], "theta": eq["theta"],
                 "form": "sopdt", "equivalent_delay": True}
     return {**p, "theta": tfa.theta, "form": tfa.form}
+
+
+def _default_surface(p: dict, sopdt: bool, ts: float) -> tuple:
+    """(c1, c2, rule) when ``sliding`` is left out: c2 = 1 and c1 = λ, the rate of the
+    sliding dynamics (e decays like e^{-λ t} on δ = 0: (2.16) for the SOPDT, the integral
+    surface (2.26) for the FOPDT), from the design model's time scales by the rule of the
+    nonlinear schemes (:func:`smcgen.synthesis.defaults.surface_rate`): λ = 3/τ_dom
+    capped by 1/θ and 0.1/T_s."""
+    tau, theta = float(p["tau"]), float(p.get("theta", 0.0))
+    if sopdt:
+        zeta = float(p["zeta"])
+        # slowest pole of 1/(τ² s² + 2ζτ s + 1): (ζ − sqrt(ζ² − 1))/τ, or ζ/τ underdamped
+        slow = (zeta - math.sqrt(zeta * zeta - 1)) / tau if zeta >= 1 else zeta / tau
+    else:
+        slow = 1.0 / tau
+    lam, rule = surface_rate(TimeScales(tau_dom=1.0 / slow, unstable_pole=0.0, delay=theta,
+                                        sample_time=ts))
+    return lam, 1.0, f"c = [λ, 1] with {rule}"
 
 
 def _zoh(A: np.ndarray, B: np.ndarray, ts: float):
@@ -98,7 +118,10 @@ def synthesize_linear(an: Analysis, overrides: Mapping | None = None) -> Control
     if len(deltas) != nd:
         raise SynthesisError(f"controller.delta needs {nd} values (Δ1..Δ{nd}) or one number")
     sliding = settings.sliding or {}
-    if sopdt:
+    derived = {}
+    if not sliding:
+        c1, c2, derived["sliding.c"] = _default_surface(p, sopdt, ts)
+    elif sopdt:
         if "Q" in sliding:
             from smcgen.analysis.tf import optimal_sliding_coefficients
             c1, c2 = optimal_sliding_coefficients(sliding["Q"])
@@ -161,6 +184,7 @@ def synthesize_linear(an: Analysis, overrides: Mapping | None = None) -> Control
                                                      if pred is not None else None),
         "design_model": {k: v for k, v in p.items()}, "input_limits": [lo, hi],
         "title": model.title, "time_unit": model.time_unit,
+        **({"derived": derived} if derived else {}),
     }
     constants = {"TS": ts, "ALPHA": alpha, "BETA": beta, "C1": c1, "C2": c2, "UBAR": ubar,
                  "ULO": float(lo), "UHI": float(hi), "UOP": u_op, "YOP": y_op,
