@@ -55,6 +55,7 @@ uncertainty:
 input_limits: [-0.05, 0.05]  # 1/h: D in [0.05, 0.15], well below washout (mu(Sf) = 0.571 1/h)
 measured: [X, S]             # X by optical density / biomass probe, S by an online analyser
 sensor_noise: {X: 0.01, S: 0.005}   # g/L, the probes' standard deviations (the design uses them)
+setpoint_range: [4.1, 4.45]         # g/L of biomass (below the highest steady biomass 4.549)
 region:                      # the operating window; L_g h_e keeps its sign in it (docs/models.md)
   X: [3.8, 4.5]
   S: [0.03, 0.25]

@@ -62,6 +62,7 @@ delay: 0.1                   # min: jacket/coolant-loop transport lag and sensor
 input_limits: [-30, 30]      # K: T_c in [270, 330] K, a chilled-glycol jacket (docs/models.md)
 measured: [CA, T]            # T by a thermocouple, C_A by an online analyser
 sensor_noise: {CA: 0.002, T: 0.2}   # mol/L, K: the sensors' standard deviations
+setpoint_range: [345.0, 355.0]      # K: the reactor temperatures operators may ask for
 region:                      # between the lower (324.5 K) and upper (369.7 K) steady states
   CA: [0.3, 0.7]
   T: [340.0, 360.0]

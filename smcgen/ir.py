@@ -140,6 +140,8 @@ class ProcessModel:
     baselines: Mapping = field(default_factory=lambda: MappingProxyType({}))  # settings
     #: measured name -> noise standard deviation the design assumes (``sensor_noise``)
     sensor_noise: Mapping = field(default_factory=lambda: MappingProxyType({}))
+    #: (low, high) of the setpoints a user may ask for, absolute output units, or None
+    setpoint_range: tuple | None = None
 
     def nominal_values(self) -> dict:
         """Parameter symbol -> nominal exact value, uncertain ones included."""
@@ -190,6 +192,7 @@ class Analysis:
     minimum_phase: bool | None = None
     normal_form: Any = None          # analysis.normal_form.NormalFormResult
     psi: Any = None                  # analysis.seom.PsiAnalysis
+    setpoints: Any = None            # analysis.setpoints.SetpointSweep (setpoint_range)
     b_min: Any = None                # analysis.bounds.BMin
     steady_state: Mapping | None = None
     tf: Any = None                   # analysis.tf.TFAnalysis

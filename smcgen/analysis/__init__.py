@@ -32,6 +32,7 @@ from smcgen.analysis.linear import (
 )
 from smcgen.analysis.normal_form import normal_form
 from smcgen.analysis.seom import PsiAnalysis, psi_analysis
+from smcgen.analysis.setpoints import setpoint_sweep
 from smcgen.analysis.steady import refine_steady_state
 from smcgen.analysis.tf import analyze_matrix, analyze_tf, optimal_sliding_coefficients
 from smcgen.budgets import BudgetExceeded
@@ -165,12 +166,15 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
             notes.append(f"b_min = 1 - sup|Δa/a| = {bm.value:.4g} <= 0 over the {bm.over}: the "
                          "uncertainty in the input gain is too large for the sliding law (3.17)")
     steady = _steady_state(model, f, x, notes)
+    sweep = setpoint_sweep(model, f, g, h, x)
+    if sweep is not None and sweep.changes:
+        notes.append(sweep.summary())
     # a non-minimum-phase output: nmp_smc holds the auxiliary output for all time (the
     # thesis's seom_smc reaches its singular time t*, docs/method.md)
     rec = "adaptive_smc" if mp else "nmp_smc"
     return Analysis(model=model, relative_degree=rd.rho, lg_at_op=rd.lg_at_op, kappa=kappa, w=w,
                     matching=matching, lie=rd.lf, linearization=lin, minimum_phase=mp,
-                    normal_form=nf, psi=psi, b_min=bm,
+                    normal_form=nf, psi=psi, b_min=bm, setpoints=sweep,
                     steady_state=None if steady is None else freeze(steady),
                     controller=freeze(ctrl), recommended_scheme=rec, notes=tuple(notes))
 

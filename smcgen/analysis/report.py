@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from smcgen.analysis.setpoints import sweep_json
 from smcgen.ir import Analysis, ControllerDesign, ProcessKind, thaw
 
 __all__ = ["analysis_json", "analysis_text"]
@@ -67,6 +68,8 @@ def analysis_json(an: Analysis, design: ControllerDesign | None = None) -> dict:
             "zero_polynomial": [float(c) for c in np.trim_zeros(np.array(lin.zero_polynomial),
                                                                    "f")],
             "minimum_phase": an.minimum_phase,
+            **({"setpoint_range": sweep_json(an.setpoints)} if an.setpoints is not None
+               else {}),
             "delay": m.delay,
             "input_limits": None if m.input_limits is None else list(m.input_limits),
             "measured": list(m.measured),
@@ -191,6 +194,8 @@ def analysis_text(an: Analysis, design: ControllerDesign | None = None) -> str:
             st = ", ".join(f"{k} = {v:.6g}" for k, v in an.steady_state.items())
             L.append(f"  refined steady state at the operating input: {st}")
         L.append(f"  input delay θ = {m.delay:g} {m.time_unit}; measured: {', '.join(m.measured)}")
+        if an.setpoints is not None:
+            L.append(f"  {an.setpoints.summary()}")
         L.append("")
         L.append(f"Relative degree ρ = {an.relative_degree} (3.3)"
                  + ("" if abs(an.lg_at_op) > 0 else "  — but L_g L_f^{ρ-1} h = 0 at the "

@@ -393,6 +393,21 @@ def _load(doc: Document, digest: str) -> ProcessModel:
             raise ctx.error(("region", k), f"region [{lo:g}, {hi:g}] of {k} does not contain "
                                            f"its operating value {op:g}")
         region[k] = (lo, hi)
+    setpoint_range = None
+    if "setpoint_range" in data:
+        if ss is None:
+            raise ctx.error(("setpoint_range",), "setpoint_range needs a state-space model "
+                            "(dynamics): its equilibria are checked over the range")
+        lo = to_float(ctx.const(("setpoint_range", 0), const_names, "setpoint bound"))
+        hi = to_float(ctx.const(("setpoint_range", 1), const_names, "setpoint bound"))
+        y_op = float(ss.output_op)
+        if not lo < hi:
+            raise ctx.error(("setpoint_range",), f"setpoint_range [{lo:g}, {hi:g}]: the low "
+                            "bound must be below the high one")
+        if not lo <= y_op <= hi:
+            raise ctx.error(("setpoint_range",), f"setpoint_range [{lo:g}, {hi:g}] does not "
+                            f"contain the output's operating value {y_op:g}")
+        setpoint_range = (lo, hi)
     design = None
     if "design_model" in data:
         design = parse_transfer_function(ctx, ("design_model", "transfer_function"), params)
@@ -417,6 +432,7 @@ def _load(doc: Document, digest: str) -> ProcessModel:
         measured=measured, region=freeze(region), controller=freeze(controller),
         scenarios=freeze(scenarios), identify=data.get("identify"),
         design_model=design, sensor_noise=freeze(sensor_noise),
+        setpoint_range=setpoint_range,
         lines=freeze(lines), digest=digest, baselines=freeze(data.get("baselines") or {}))
 
 

@@ -138,6 +138,9 @@ MODEL_SCHEMA = {
         # the sensors' noise the controller is designed for: one number for every measured
         # value, or {STATE: std} (docs/model-format.md, sensor_noise; docs/tuning.md)
         "sensor_noise": {"oneOf": [_nonneg, _map(_nonneg)]},
+        # the setpoints a user may ask for (absolute output units): the analysis checks the
+        # equilibria and zero dynamics over it, the C accepts setpoints inside it
+        "setpoint_range": _pair,
         "equilibrium_tolerance": _pos,
         "transfer_function": TRANSFER_FUNCTION,
         "transfer_matrix": {"type": "array", "minItems": 1,

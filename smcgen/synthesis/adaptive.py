@@ -251,10 +251,14 @@ def _check_hurwitz(coeffs: tuple) -> None:
 
 
 def _output_window(an: Analysis, output) -> tuple[float, float]:
-    """Accepted setpoints (deviation units): the region of the output's state when the
-    output is that state, else any finite value."""
+    """Accepted setpoints (deviation units): the declared ``setpoint_range``; without one,
+    the region of the output's state when the output is that state, else any finite
+    value."""
     model = an.model
     ss = model.state_space
+    if model.setpoint_range is not None:
+        lo, hi = model.setpoint_range
+        return lo - ss.output_op, hi - ss.output_op
     for s_name, xs in zip(ss.states, ss.x):
         if sp.simplify(output - xs) == 0 and s_name in model.region:
             lo, hi = model.region[s_name]

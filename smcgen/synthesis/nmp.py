@@ -220,6 +220,14 @@ def synthesize_nmp(an: Analysis, overrides: Mapping | None = None) -> Controller
     lf_he = lie_derivative(he, f, x)
     notes = []
     rhp = sorted(complex(z).real for z in an.linearization.zeros if complex(z).real >= 0)
+    where_z = "the smallest RHP zero"
+    if an.setpoints is not None:
+        # the outer loop must respect the slowest RHP zero over every setpoint it may hold
+        over = [complex(z).real for p in an.setpoints.points for z in p.zeros
+                if complex(z).real >= 0]
+        if over and min(over) < (rhp[0] if rhp else math.inf):
+            rhp = sorted(set(rhp) | {min(over)})
+            where_z = "the smallest RHP zero over the setpoint_range"
     sf = surface(an, replace(settings, integral=None), 1)
     if settings.nmp.outer_gain is not None:
         k_i = float(settings.nmp.outer_gain)
@@ -229,7 +237,7 @@ def synthesize_nmp(an: Analysis, overrides: Mapping | None = None) -> Controller
         # assigned zero of h_e (y/r_e has it as a pole): time-scale separation
         slow = min([rhp[0]] + [abs(z.real) for z in aux.zeros if z.real < 0])
         k_i = OUTER_FRACTION * slow
-        k_rule = (f"k_I = {OUTER_FRACTION:g} × min(smallest RHP zero {rhp[0]:.4g}, slowest "
+        k_rule = (f"k_I = {OUTER_FRACTION:g} × min({where_z} {rhp[0]:.4g}, slowest "
                   f"assigned zero of h_e) = {k_i:.4g} (crossover below z/2, slower than "
                   "the inner loop)")
     else:
