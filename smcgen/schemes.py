@@ -184,7 +184,7 @@ REGISTRY: dict[SchemeName, Scheme] = {s.name: s for s in (
            f"{_EMIT}:emit_decentralized", "decentralized_smc.c.tmpl",
            f"{_REF}:DecentralizedReference"),
     Scheme(SchemeName.NFC, "SMC blended with a neural fuzzy controller",
-           "ch. 5, eqs. (5.17)-(5.50)", frozenset({_SS}), False, False,
+           "ch. 5, eqs. (5.17)-(5.50)", frozenset({_SS}), True, False,
            f"{_SET}:NfcSettings", "smcgen.synthesis.nfc:synthesize_nfc",
            f"{_EMIT}:emit_nfc", "nfc_smc.c.tmpl", "smcgen.runtime.nfc_reference:NfcReference"),
     Scheme(SchemeName.NMP, "SMC on a minimum-phase auxiliary output with an outer integral "

@@ -315,8 +315,9 @@ class AdaptiveSettings(Settings):
                                 "absent: the model's delay, form auto (re-anchored when the "
                                 "linearization is unstable); null: none")
     integral: object = setting(AUTO, schema=_INTEGRAL, null=None,
-                               doc="integral sliding surface on the measured error {gain, "
-                               "anti_windup}; absent: on, gain derived; null or false: off")
+                               doc="integral sliding surface on the measured error {gain: the "
+                               "integral rate λ_I (1/time unit), anti_windup}; absent: on, "
+                               "λ_I = 1/(4 (1/λ + θ)); null or false: off")
     observer: Mapping | None = setting(None, schema=_OBSERVER,
                                        doc="sliding observer (4.56) of unmeasured states")
 
@@ -341,7 +342,8 @@ class NmpOptions(Settings):
         "moved left until L_g h_e keeps one sign over the region")
     outer_gain: float | None = setting(None, schema=_pos, unit="1/time unit",
                                        doc="k_I of the outer integral loop on y; default "
-                                       "0.3 × the smallest RHP zero", check=_check_number(
+                                       "0.3 × min(smallest RHP zero, slowest assigned zero of "
+                                       "h_e)", check=_check_number(
                                            _positive))
 
 

@@ -82,7 +82,7 @@ ch3_cstr_API int ch3_cstr_state_size(void);
 /* the library's own sizes: NAME_NY measured values in, NAME_NU commands out */
 ch3_cstr_API int ch3_cstr_dims(int *ny, int *nu);
 /* setpoint of the output, absolute units (default: its operating value 0.886);
- * accepted: [0.0, 1.5] (the output's region); returns ch3_cstr_ERR_RANGE (the setpoint is kept) otherwise */
+ * accepted: [0.0, 1.5]; returns ch3_cstr_ERR_RANGE (the setpoint is kept) otherwise */
 #define ch3_cstr_ERR_RANGE (-3)
 ch3_cstr_API int ch3_cstr_set_setpoint(ch3_cstr_state *s, double r);
 

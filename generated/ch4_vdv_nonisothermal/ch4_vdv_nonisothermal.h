@@ -83,7 +83,7 @@ ch4_vdv_nonisothermal_API int ch4_vdv_nonisothermal_state_size(void);
 /* the library's own sizes: NAME_NY measured values in, NAME_NU commands out */
 ch4_vdv_nonisothermal_API int ch4_vdv_nonisothermal_dims(int *ny, int *nu);
 /* setpoint of the output, absolute units (default: its operating value 0.9);
- * accepted: [0.6, 1.1] (the output's region); returns ch4_vdv_nonisothermal_ERR_RANGE (the setpoint is kept) otherwise */
+ * accepted: [0.6, 1.1]; returns ch4_vdv_nonisothermal_ERR_RANGE (the setpoint is kept) otherwise */
 #define ch4_vdv_nonisothermal_ERR_RANGE (-3)
 ch4_vdv_nonisothermal_API int ch4_vdv_nonisothermal_set_setpoint(ch4_vdv_nonisothermal_state *s, double r);
 

@@ -86,7 +86,7 @@ chemostat_nmp_API int chemostat_nmp_state_size(void);
 /* the library's own sizes: NAME_NY measured values in, NAME_NU commands out */
 chemostat_nmp_API int chemostat_nmp_dims(int *ny, int *nu);
 /* setpoint of the output, absolute units (default: its operating value 4.304347826086956);
- * accepted: [4.1, 4.45] (the output's region); returns chemostat_nmp_ERR_RANGE (the setpoint is kept) otherwise */
+ * accepted: [4.1, 4.45]; returns chemostat_nmp_ERR_RANGE (the setpoint is kept) otherwise */
 #define chemostat_nmp_ERR_RANGE (-3)
 chemostat_nmp_API int chemostat_nmp_set_setpoint(chemostat_nmp_state *s, double r);
 

@@ -36,20 +36,25 @@ def _nonlinear_parts(base: Mapping, functions) -> dict:
     return out
 
 
-def emit_nonlinear(law: ControllerLaw, base: Mapping, functions) -> dict:
-    """``adaptive_smc``, ``seom_smc``: nonlinear_smc.c.tmpl (ch. 3 law, ch. 4 on h_s), with
-    the setpoint entry point."""
-    name = base["NAME"]
+def _setpoint_api(law: ControllerLaw, name: str) -> str:
+    """The header's NAME_set_setpoint declaration of a nonlinear scheme, with the accepted
+    range and NAME_ERR_RANGE."""
     rlo, rhi = law.constants["RLO"], law.constants["RHI"]
     yop = law.constants["YOP"]
     accepted = ("any finite value" if rhi >= 1e300 else
-                f"[{c_float(yop + rlo)}, {c_float(yop + rhi)}] (the output's region)")
+                f"[{c_float(yop + rlo)}, {c_float(yop + rhi)}]")
+    return (f"\n/* setpoint of the output, absolute units (default: its operating "
+            f"value {c_float(yop)});\n * accepted: {comment(accepted)}; returns "
+            f"{name}_ERR_RANGE (the setpoint is kept) otherwise */"
+            f"\n#define {name}_ERR_RANGE (-3)"
+            f"\n{name}_API int {name}_set_setpoint({name}_state *s, double r);")
+
+
+def emit_nonlinear(law: ControllerLaw, base: Mapping, functions) -> dict:
+    """``adaptive_smc``, ``seom_smc``, ``nmp_smc``: their step templates (ch. 3 law, ch. 4
+    on h_s, the auxiliary output), with the setpoint entry point."""
     return {**_nonlinear_parts(base, functions),
-            "EXTRA_API": (f"\n/* setpoint of the output, absolute units (default: its operating "
-                          f"value {c_float(yop)});\n * accepted: {comment(accepted)}; returns "
-                          f"{name}_ERR_RANGE (the setpoint is kept) otherwise */"
-                          f"\n#define {name}_ERR_RANGE (-3)"
-                          f"\n{name}_API int {name}_set_setpoint({name}_state *s, double r);")}
+            "EXTRA_API": _setpoint_api(law, base["NAME"])}
 
 
 #: Constant arrays of the smc_nfc networks (initial parameters), emitted as static tables.
@@ -60,7 +65,8 @@ def emit_nfc(law: ControllerLaw, base: Mapping, functions) -> dict:
     """``smc_nfc``: nfc_smc.c.tmpl, with the networks' initial parameters as tables."""
     arrays = "\n".join(f"static const double {k}[{len(law.arrays[k])}] = "
                        f"{{{c_list(law.arrays[k])}}};" for k in _NFC_ARRAYS if k in law.arrays)
-    return {**_nonlinear_parts(base, functions), "ARRAYS": arrays}
+    return {**_nonlinear_parts(base, functions), "ARRAYS": arrays,
+            "EXTRA_API": _setpoint_api(law, base["NAME"])}
 
 
 # The law of the linear schemes, in C (the template holds predictor, guards and buffer):

@@ -45,9 +45,18 @@ class NfcReference(NonlinearReferenceBase):
         self.dhist, self.uhist = [0.0] * i["MQ"], [0.0] * i["MQ"]
         self.dtil = self.net3 = self.dsens = self.unfc = 0.0
         self.u_last = self.t = self.delta = 0.0
+        self.r = 0.0
         self.k = 0
         self.xo = list(a["XO0"])
         self.status = 0
+
+    def set_setpoint(self, r: float) -> None:
+        """Output setpoint in absolute units; ValueError outside [RLO, RHI] (as the C)."""
+        rd = float(r) - self.c["YOP"]
+        if not (math.isfinite(rd) and self.c["RLO"] <= rd <= self.c["RHI"]):
+            raise ValueError(f"{self.law.name}: setpoint {r!r} refused (not finite or outside "
+                             "the accepted range)")
+        self.r = rd
 
     @property
     def state(self) -> dict:
@@ -56,6 +65,7 @@ class NfcReference(NonlinearReferenceBase):
                 "w3": np.array(self.w3), "th2": np.array(self.th2), "at": self.at[0],
                 "dtil": self.dtil, "dsens": self.dsens, "unfc": self.unfc,
                 "u_last": self.u_last, "t": self.t, "delta": self.delta, "k": self.k,
+                "r": self.r,
                 "xo": np.array(self.xo), "status": self.status}
 
     # -- networks (same operations, same order as the C) -------------------------------
@@ -162,7 +172,7 @@ class NfcReference(NonlinearReferenceBase):
                 valid = False
             else:
                 valid = all(math.isfinite(v) for v in law)
-                delta = law[0]
+                delta = law[0] - self.c["C1"] * self.r
         if valid:
             ddot = (delta - self.delta) / c["TS"] if self.k > 0 else 0.0
             if self.k > 0:

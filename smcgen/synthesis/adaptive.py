@@ -52,7 +52,8 @@ from smcgen.synthesis.guards import (
 )
 
 __all__ = ["synthesize_adaptive", "sliding_coefficients", "A_GUARD_FRACTION",
-           "predictor_observer", "resolve_settings", "E", "surface", "Surface", "assemble"]
+           "predictor_observer", "resolve_settings", "E", "surface", "Surface", "assemble",
+           "setpoint_window"]
 
 #: |a(x̂)| below this fraction of |a(0)| triggers the division guard.
 A_GUARD_FRACTION = 1e-3
@@ -159,6 +160,7 @@ class Surface:
 
     c: tuple              # c_1..c_ρ, c_ρ = 1
     c0: float             # integral coefficient (0: no integral action)
+    lam_i: float          # the integral rate λ_I that ``integral.gain`` sets
     anti_windup: bool     # conditional integration
     lam: float            # the surface rate λ the defaults derive from
     predictor: dict | None    # {"delay", "form"} resolved, or None
@@ -208,8 +210,9 @@ def surface(an: Analysis, settings, rho: int) -> Surface:
     ts = float(settings.sample_time)
     sc = time_scales(an, model.delay, ts)
     predictor, prule, pnotes = _predictor(an, settings, sc)
-    theta = predictor["delay"] if predictor is not None else 0.0
-    lam, lam_rule = surface_rate(time_scales(an, max(theta, model.delay), ts))
+    # the loop's delay is the process's whether or not a predictor compensates it
+    theta = max(predictor["delay"] if predictor is not None else 0.0, model.delay)
+    lam, lam_rule = surface_rate(time_scales(an, theta, ts))
     rules = {"lambda": lam_rule}
     if prule:
         rules["predictor"] = prule
@@ -217,27 +220,26 @@ def surface(an: Analysis, settings, rho: int) -> Surface:
     use_int = integral is not None and integral is not False
     spec = {} if (integral is AUTO or integral == AUTO or not use_int) else dict(integral)
     anti_windup = spec.get("anti_windup", "conditional") == "conditional"
+    # integral.gain is the integral rate λ_I (1/time unit) in both forms: with sliding.c
+    # given, c_0 = λ_I c_1 (a root near −λ_I); derived, (s + λ)^{ρ−1} (s + λ_I)
+    lam_i = float(spec["gain"]) if "gain" in spec else integral_rate(lam, theta)
+    if use_int and "gain" not in spec:
+        rules["integral.gain"] = f"λ_I = 1/(4 (1/λ + θ)) = {lam_i:.4g}"
     if settings.sliding is not None:
         c = sliding_coefficients(settings.sliding, rho)
         c0 = 0.0
         if use_int:
-            if "gain" in spec:
-                c0 = float(spec["gain"])
-            else:
-                c0 = integral_rate(lam, theta) * c[0]
-                rules["integral.gain"] = (f"c_0 = λ_I c_1 = {c0:.4g}, λ_I = 1/(4 (1/λ + θ)) = "
-                                          f"{integral_rate(lam, theta):.4g}")
+            c0 = lam_i * c[0]
             _check_hurwitz((c0,) + c)
     elif use_int:
-        lam_i = float(spec["gain"]) if "gain" in spec else integral_rate(lam, theta)
         full = surface_coefficients(lam, rho, lam_i)
         c0, c = full[0], full[1:]
-        rules["sliding.c"] = (f"(s + λ)^{rho - 1} (s + λ_I), λ = {lam:.4g}, λ_I = {lam_i:.4g}"
-                              + ("" if "gain" in spec else " = 1/(4 (1/λ + θ))"))
+        rules["sliding.c"] = f"(s + λ)^{rho - 1} (s + λ_I), λ = {lam:.4g}, λ_I = {lam_i:.4g}"
     else:
         c0, c = 0.0, surface_coefficients(lam, rho)[1:]
         rules["sliding.c"] = f"(s + λ)^{rho - 1}, λ = {lam:.4g}"
-    return Surface(c=tuple(float(v) for v in c), c0=float(c0), anti_windup=anti_windup,
+    return Surface(c=tuple(float(v) for v in c), c0=float(c0), lam_i=lam_i if use_int else 0.0,
+                   anti_windup=anti_windup,
                    lam=lam, predictor=predictor, rules=rules, notes=pnotes)
 
 
@@ -250,7 +252,7 @@ def _check_hurwitz(coeffs: tuple) -> None:
                              "half-plane; lower integral.gain or change sliding.c")
 
 
-def _output_window(an: Analysis, output) -> tuple[float, float]:
+def setpoint_window(an: Analysis, output) -> tuple[float, float]:
     """Accepted setpoints (deviation units): the declared ``setpoint_range``; without one,
     the region of the output's state when the output is that state, else any finite
     value."""
@@ -389,7 +391,7 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
               *extra_fields,
               *po.obs_fields]
     measured_names = po.measured_names
-    rlo, rhi = _output_window(an, output)
+    rlo, rhi = setpoint_window(an, output)
     resolved = {
         "scheme": scheme.value, "sample_time": ts, "sliding": {"c": list(c)}, "beta": beta,
         "gain": {"k0": k0, "gamma": gamma, "k_max": k_max, "leakage": leakage,
@@ -397,8 +399,8 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
         "bounds": {"f_max": f_max, "b_min": b_min},
         "predictor": ({"delay": steps * ts, "samples": steps, "form": sf.predictor["form"]}
                       if use_pred else None),
-        "integral": ({"gain": sf.c0, "anti_windup": "conditional" if sf.anti_windup
-                      else "none"} if use_int else None),
+        "integral": ({"gain": sf.lam_i, "c0": sf.c0, "anti_windup": "conditional"
+                      if sf.anti_windup else "none"} if use_int else None),
         "observer": observer, "input_limits": [lo, hi], "a_guard": a_guard,
         "rk4_substeps": substeps, "title": model.title, "time_unit": model.time_unit,
         "derived": rules,

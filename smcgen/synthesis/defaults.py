@@ -202,7 +202,11 @@ def boundary_layer(lam: float, rho: int, span: float, f_max: float, b_min: float
     if k_noise is not None and k_noise < target:
         target, why = k_noise, (f"the declared sensor_noise moves the command by at most "
                                 f"{100 * NOISE_SHARE:g} % of its half range")
-    room = target - k0
+    # at least half the target gain is left to the switching term: with k̂(0) close to
+    # (or above) the noise gain the layer stays finite and the rule says so
+    room = max(target - k0, 0.5 * target)
+    if target - k0 < 0.5 * target:
+        why += f" (k̂(0) = {k0:.4g} takes most of it: K − k̂(0) set to K/2)"
     sampled = f_max / (b_min * room) if room > 0 else math.inf
     if sampled > steady:
         return sampled, (f"β = f_max/(b_min (K − k̂(0))) = {sampled:.4g} with the layer's gain "

@@ -46,6 +46,7 @@ from smcgen.synthesis.adaptive import (
     A_GUARD_FRACTION,
     predictor_observer,
     resolve_settings,
+    setpoint_window,
     sliding_coefficients,
 )
 
@@ -128,6 +129,7 @@ def synthesize_nfc(an: Analysis, overrides: Mapping | None = None) -> Controller
     th3 = rng.uniform(-init, init, size=1)
     centres = np.linspace(-1.0, 1.0, n)
     po = predictor_observer(an, settings, ts)
+    rlo, rhi = setpoint_window(an, xi[0])
     functions = {"law": ExprFunction(inputs=(tuple(x),), outputs=(delta, a, b, cxi, B, A1 * ubar)),
                  **po.functions}
     nr = n * n
@@ -161,6 +163,7 @@ def synthesize_nfc(an: Analysis, overrides: Mapping | None = None) -> Controller
               StateField("t", 1, f"time since NAME_init, {model.time_unit}"),
               StateField("delta", 1, "sliding variable of the last step (5.17)"),
               StateField("k", 1, "samples since NAME_init"),
+              StateField("r", 1, "setpoint of the output, deviation units (NAME_set_setpoint)"),
               *po.obs_fields]
     resolved = {
         "scheme": SchemeName.NFC.value, "sample_time": ts, "sliding": {"c": list(c)},
@@ -186,7 +189,9 @@ def synthesize_nfc(an: Analysis, overrides: Mapping | None = None) -> Controller
             "BETA_R": float(nfc["momentum"]), "ETA_S": float(est["eta"]),
             "BETA_S": float(est["momentum"]), "ULO": float(lo), "UHI": float(hi),
             "UOP": float(ss.operating_point[ss.input]), "AGUARD": a_guard,
-            "ASIGN": 1.0 if a_op > 0 else -1.0, "BW_MIN": 1e-6}),
+            "ASIGN": 1.0 if a_op > 0 else -1.0, "BW_MIN": 1e-6,
+            # the setpoint enters the surface's first term, δ = c_1 (h − r) + … (5.17)
+            "C1": float(c[0]), "YOP": float(ss.output_op), "RLO": rlo, "RHI": rhi}),
         int_constants=freeze({"NX": len(x), "NY": len(po.meas_idx), "NU": 1, "NBUF": po.nbuf,
                               "DELAY_STEPS": po.steps, "USE_PRED": int(po.use_pred),
                               "REANCHOR": int(po.reanchor), "USE_OUT": 0,

@@ -31,8 +31,7 @@ def test_registry_lists_the_seven_schemes_with_their_flags():
                                            "nmp_smc"}
     assert all(REGISTRY[n].name is n for n in REGISTRY)
     tracking = {n.value for n, s in REGISTRY.items() if s.tracks_setpoint}
-    assert tracking == {"sopdt_smc", "fopdt_smc", "decentralized_smc", "adaptive_smc",
-                        "seom_smc", "nmp_smc"}
+    assert tracking == {s.value for s in REGISTRY}      # every scheme tracks a setpoint
     assert {n.value for n, s in REGISTRY.items() if s.multi_loop} == {"decentralized_smc"}
     ss, tf, tm = ProcessKind.STATE_SPACE, ProcessKind.TRANSFER_FUNCTION, \
         ProcessKind.TRANSFER_MATRIX

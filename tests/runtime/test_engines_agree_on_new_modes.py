@@ -18,6 +18,7 @@ CASES = {
     "cstr_unstable": ({"REANCHOR": 1, "USE_INT": 1, "ANTI_WINDUP": 1}, 2.0),
     "tanks_rd3": ({"REANCHOR": 0, "USE_INT": 1}, 1.0),
     "chemostat_nmp": ({"USE_OUT": 1}, 0.1),
+    "ch5_cstr": ({"USE_OBS": 1}, 0.05),      # smc_nfc: its setpoint, with the observer
 }
 
 
@@ -68,9 +69,10 @@ def test_compiled_and_reference_agree_over_a_long_noisy_run(engines):
         saturated |= bool(c.status & 2)
     assert saturated
     st = c.state
-    assert _close(float(st["k_hat"][0]), ref.k_hat)
-    assert _close(float(st["r"][0]), ref.r)
-    if law.int_constants["USE_INT"]:
+    if "k_hat" in st:
+        assert _close(float(st["k_hat"][0]), ref.k_hat)
+    assert _close(float(st["r"][0]), ref.r) and ref.r != 0.0
+    if law.int_constants.get("USE_INT"):
         assert _close(float(st["sigma"][0]), ref.sigma, scale=1e-6)
         assert ref.sigma != 0.0
     if law.scheme == "nmp_smc":
