@@ -18,10 +18,10 @@ from typing import Any, cast
 from smcgen.errors import SynthesisError
 from smcgen.ir import freeze, thaw
 
-__all__ = ["merge_settings", "Settings", "setting", "AUTO", "NULL_IS_DEFAULT", "GainSettings",
-           "SeomOptions", "AdaptiveSettings", "SeomSettings", "NfcNetwork", "EstimatorSettings",
-           "NfcSettings", "LinearSettings", "DecentralizedSettings", "NmpOptions",
-           "NmpSettings"]
+__all__ = ["merge_settings", "controller_section", "Settings", "setting", "AUTO",
+           "NULL_IS_DEFAULT", "GainSettings", "SeomOptions", "AdaptiveSettings",
+           "SeomSettings", "NfcNetwork", "EstimatorSettings", "NfcSettings", "LinearSettings",
+           "DecentralizedSettings", "NmpOptions", "NmpSettings"]
 
 
 #: Settings whose forms exclude each other (``sliding: {c}`` or ``{Q}``): an override
@@ -59,6 +59,37 @@ def merge_settings(base: Mapping | None, overrides: Mapping | None,
         else:
             out[k] = copy.deepcopy(v)
     return out
+
+
+def _scheme_fields(name) -> set | None:
+    """The setting names of scheme ``name`` (None for an unknown scheme)."""
+    from smcgen.schemes import REGISTRY, SchemeName
+    try:
+        cls = REGISTRY[SchemeName(name)].settings_class()
+    except (ValueError, KeyError):
+        return None
+    return {f.name for f in _fields(cls)}
+
+
+def controller_section(base: Mapping | None, overrides: Mapping | None,
+                       keep_null: bool = False) -> dict:
+    """A scenario's controller section: ``overrides`` merged into the model's ``base``
+    (:func:`merge_settings`). An override that switches ``scheme`` keeps only the model's
+    settings the new scheme has: the model's ``seom:`` does not follow a switch to
+    ``nmp_smc``, its ``sliding`` and ``sample_time`` do.
+
+    Examples
+    --------
+    >>> controller_section({"scheme": "seom_smc", "sample_time": 1, "seom": {"lambda_s": 0.3}},
+    ...                    {"scheme": "nmp_smc"})
+    {'scheme': 'nmp_smc', 'sample_time': 1}
+    """
+    new = (overrides or {}).get("scheme")
+    if base is not None and new is not None and new != base.get("scheme"):
+        keep = _scheme_fields(new)
+        if keep is not None:
+            base = {k: v for k, v in thaw(base).items() if k in keep}
+    return merge_settings(base, overrides, keep_null)
 
 
 # --- typed settings --------------------------------------------------------------------

@@ -18,7 +18,7 @@ import jsonschema
 from smcgen.errors import ModelError
 from smcgen.model.yamlsafe import Document, format_path
 from smcgen.schemes import REGISTRY
-from smcgen.settings import merge_settings
+from smcgen.settings import controller_section
 
 __all__ = ["MODEL_SCHEMA", "SCHEMES", "CONTROLLER", "validate_structure",
            "validate_scenario_controllers", "number_problem"]
@@ -401,7 +401,7 @@ def validate_scenario_controllers(doc: Document) -> None:
                                "to override; add 'controller:' at the top level or remove "
                                "this override", prefix, loc))
             continue
-        merged = merge_settings(base, sc["controller"], keep_null=True)
+        merged = controller_section(base, sc["controller"], keep_null=True)
         candidates += _located(doc, validator.iter_errors(merged), prefix, own=prefix)
     if candidates:
         _, _, _, msg, path, loc = min(candidates, key=lambda c: c[:3])

@@ -14,7 +14,7 @@ from dataclasses import replace
 from smcgen.errors import SynthesisError
 from smcgen.ir import ControllerDesign, ProcessKind
 from smcgen.schemes import REGISTRY, SchemeName, get_scheme
-from smcgen.settings import SeomOptions, merge_settings
+from smcgen.settings import SeomOptions, controller_section
 
 __all__ = ["synthesize", "design", "SCHEMES"]
 
@@ -45,7 +45,7 @@ def design(an, overrides=None) -> ControllerDesign:
     model = an.model
     if model.kind is not ProcessKind.STATE_SPACE:
         return ControllerDesign()
-    ctrl = merge_settings(model.controller, overrides) if model.controller is not None else {}
+    ctrl = controller_section(model.controller, overrides) if model.controller is not None else {}
     notes: tuple = ()
     seom = None
     if ((not an.minimum_phase or ctrl.get("scheme") == SchemeName.SEOM.value)

@@ -32,7 +32,7 @@ from smcgen.analysis.bounds import f_max as compute_f_max
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw, ExprFunction, RK4Function, StateField, freeze
 from smcgen.schemes import SchemeName, get_scheme
-from smcgen.settings import AUTO, AdaptiveSettings, merge_settings
+from smcgen.settings import AUTO, AdaptiveSettings, controller_section
 from smcgen.synthesis.defaults import (
     boundary_layer,
     integral_rate,
@@ -110,7 +110,8 @@ def resolve_settings(an: Analysis, overrides, scheme: SchemeName, cls=AdaptiveSe
     if model.kind not in get_scheme(scheme).process_kinds:
         raise SynthesisError(f"{scheme} needs a state-space process (dynamics)")
     # keep_null: ``predictor: null`` means "no predictor", an absent one the automatic one
-    settings = cls.from_mapping(merge_settings(model.controller, overrides, keep_null=True))
+    settings = cls.from_mapping(controller_section(model.controller, overrides,
+                                                           keep_null=True))
     ss = model.state_space
     obs = settings.observer
     if obs and obs.get("measured") is None and len(model.measured) != 1:

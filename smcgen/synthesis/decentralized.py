@@ -22,7 +22,7 @@ from scipy.linalg import expm
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw, StateField, freeze
 from smcgen.schemes import SchemeName, get_scheme
-from smcgen.settings import DecentralizedSettings, merge_settings
+from smcgen.settings import DecentralizedSettings, controller_section
 from smcgen.synthesis.guards import check_buffer, output_window
 
 __all__ = ["synthesize_decentralized"]
@@ -33,7 +33,7 @@ def synthesize_decentralized(an: Analysis, overrides: Mapping | None = None) -> 
     model = an.model
     if model.kind not in get_scheme(SchemeName.DECENTRALIZED).process_kinds:
         raise SynthesisError(f"{SchemeName.DECENTRALIZED} needs a transfer_matrix process")
-    settings = DecentralizedSettings.from_mapping(merge_settings(model.controller, overrides))
+    settings = DecentralizedSettings.from_mapping(controller_section(model.controller, overrides))
     ma = an.matrix
     n = len(ma.gains)
     if settings.pairing == "auto":

@@ -30,7 +30,7 @@ from scipy.linalg import expm
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw, ProcessKind, StateField, freeze
 from smcgen.schemes import SchemeName, get_scheme
-from smcgen.settings import LinearSettings, merge_settings
+from smcgen.settings import LinearSettings, controller_section
 from smcgen.synthesis.defaults import TimeScales, surface_rate
 from smcgen.synthesis.guards import check_buffer, output_window
 
@@ -93,7 +93,7 @@ def _zoh(A: np.ndarray, B: np.ndarray, ts: float):
 def synthesize_linear(an: Analysis, overrides: Mapping | None = None) -> ControllerLaw:
     """Build the ``sopdt_smc`` / ``fopdt_smc`` ControllerLaw; see the module docstring."""
     model = an.model
-    merged = merge_settings(model.controller, overrides)
+    merged = controller_section(model.controller, overrides)
     scheme = SchemeName(merged["scheme"])
     if model.kind not in get_scheme(scheme).process_kinds:
         raise SynthesisError(f"{scheme} is SISO; use {SchemeName.DECENTRALIZED} for a transfer "

@@ -112,8 +112,14 @@ def _lg_range(lg_he, x, grid, nominal: dict, corners: list) -> tuple:
     return min(vals), max(vals)
 
 
-def auxiliary_output(an: Analysis, given_zeros, f, g, dg, h, x) -> AuxiliaryOutput:
-    """ε and h_e with L_g h_e of one sign over the region (module docstring)."""
+def auxiliary_output(an: Analysis, given_zeros, f, g, dg, h, x,
+                     b_min_given: bool = False) -> AuxiliaryOutput:
+    """ε and h_e with L_g h_e of one sign over the region (module docstring).
+
+    When no scale keeps the sign and the model gives ``bounds.b_min`` as a number (the
+    designer vouches for the input gain where the process runs, as the thesis's ch. 4
+    does), the first candidate is kept and the rule says where L_g h_e changes sign;
+    otherwise that is an error."""
     model = an.model
     lin = an.linearization
     if len(x) < 2:
@@ -173,6 +179,14 @@ def auxiliary_output(an: Analysis, given_zeros, f, g, dg, h, x) -> AuxiliaryOutp
             return AuxiliaryOutput(he=he, epsilon=tuple(float(e) for e in eps),
                                    zeros=tuple(z), rule=rule, lg_range=(lo, hi))
     z, lo, hi = tried[0]
+    if b_min_given:
+        eps, _ = assign_zeros(P, Q, z)
+        he = h + sp.Add(*[float(e) * p for e, p in zip(eps, psi.functions)])
+        rule += (f"; L_g h_e changes sign over {where} (from {lo:.4g} to {hi:.4g}) for every "
+                 "scale: kept because bounds.b_min is given (the law's division guard covers "
+                 "where it vanishes)")
+        return AuxiliaryOutput(he=he, epsilon=tuple(float(e) for e in eps), zeros=tuple(z),
+                               rule=rule, lg_range=(lo, hi))
     raise SynthesisError(f"L_g h_e changes sign over {where} (from {lo:.4g} to {hi:.4g} with "
                          f"the desired zeros {[round(complex(v).real, 4) for v in z]}, and "
                          f"for every scale of them from {ZERO_MOVE ** -MAX_ZERO_MOVES:.3g} to "
@@ -214,7 +228,9 @@ def synthesize_nmp(an: Analysis, overrides: Mapping | None = None) -> Controller
     df = [sp.sympify(e).xreplace(fixed) for e in ss.df]
     dg = [sp.sympify(e).xreplace(fixed) for e in ss.dg]
     h = sp.sympify(ss.h).xreplace(nominal)
-    aux = auxiliary_output(an, settings.nmp.zeros, f, g, dg, h, x)
+    bounds = settings.bounds
+    b_min_given = isinstance(bounds, Mapping) and isinstance(bounds.get("b_min"), (int, float))
+    aux = auxiliary_output(an, settings.nmp.zeros, f, g, dg, h, x, b_min_given)
     he = aux.he
     lg_he = lie_derivative(he, g, x)
     lf_he = lie_derivative(he, f, x)
