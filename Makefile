@@ -1,5 +1,5 @@
 # Convenience targets; each runs commands of the README.
-.PHONY: install test test-all lint reproduce regenerate bench
+.PHONY: install test test-all lint reproduce reproduce-issue11 regenerate bench
 
 install:
 	python3 -m venv .venv && .venv/bin/pip install -q -e ".[test]"
@@ -27,6 +27,12 @@ reproduce: install
 	  .venv/bin/smcgen montecarlo models/$$n.yaml --samples 10000 --no-progress \
 	    --out reports/$$n/montecarlo || exit 1; \
 	done
+
+# issue 11 acceptance: tables on stdout, plots and model copies in reports/issue11, then the
+# criteria asserted (tests/e2e/test_issue11_acceptance.py; failing ones are strict xfails)
+reproduce-issue11: install
+	.venv/bin/python benchmarks/bench_issue11_acceptance.py --out reports/issue11
+	.venv/bin/python -m pytest -m slow -rxX tests/e2e/test_issue11_acceptance.py
 
 # rewrite generated/ after changing smcgen's model, analysis, synthesis or codegen code
 regenerate: install

@@ -194,6 +194,12 @@ def montecarlo_of(name: str, samples: int, build: Path, variants=("box", "spread
                                                          delay_spread=dspread,
                                                          hold_operating_point=hold), build)
         s = mc.summary
+        # the draws whose uncertain parameters are all within ±10 % of their nominal value
+        # (cstr_unstable's e_UA is designed for ±20 %)
+        within = np.ones(samples, bool)
+        for j, nm in enumerate(mc.names):
+            if nm in m.uncertain:
+                within &= np.abs(mc.draws[:, j] - m.uncertain[nm].nominal) <= 0.1 + 1e-12
         bad = np.nonzero(~mc.settled)[0]
         worst = []
         for k in bad[:5]:
@@ -208,6 +214,8 @@ def montecarlo_of(name: str, samples: int, build: Path, variants=("box", "spread
                     "diverged": s["diverged"], "left_region": s["left_region"],
                     "worst_lrt": s["worst_left_region_time"],
                     "rank": s["iae_rank_correlation"], "unsettled": worst,
+                    "within10": (int(np.count_nonzero(mc.settled & within)),
+                                 int(np.count_nonzero(within))),
                     "pass": s["settled_fraction"] >= SETTLED_FRACTION,
                     "seconds": time.perf_counter() - t0, "result": mc})
     return out
@@ -220,7 +228,8 @@ def mc_rows(mcs: list) -> list:
         delay = "±10 %" if r["delay_drawn"] else "none (delay-free model)"
         rows.append((r["model"], r["variant"], drawn + (", op. held" if r["hold"] else ""),
                      delay, f"{r['settled']}/{r['samples']}", f"{r['fraction']:.3f}",
-                     f"[{r['ci'][0]:.3f}, {r['ci'][1]:.3f}]", r["diverged"], r["left_region"],
+                     f"[{r['ci'][0]:.3f}, {r['ci'][1]:.3f}]",
+                     f"{r['within10'][0]}/{r['within10'][1]}", r["diverged"], r["left_region"],
                      "PASS" if r["pass"] else "FAIL", f"{r['seconds']:.1f}"))
     return rows
 
@@ -464,7 +473,8 @@ def main() -> None:
     print(f"\n== 2. Monte Carlo, scenario nominal, {samples} plants, seed 0 ==")
     mcs = [r for nm in NEW_MODELS for r in montecarlo_of(nm, samples, build, variants)]
     print(table(mc_rows(mcs), ("model", "draws", "parameters", "delay", "settled", "fraction",
-                               "95 % CI", "diverged", "left region", "≥ 0.9", "s")))
+                               "95 % CI", "settled, uncertain ±10 %", "diverged",
+                               "left region", "≥ 0.9", "s")))
     for r in mcs:
         for k, draw, fe, lrt, sat, div in r["unsettled"]:
             d = ", ".join(f"{n}={v:.4g}" for n, v in draw.items())
