@@ -111,10 +111,14 @@ def run(model, name: str, build: Path) -> dict:
     except SmcgenError as exc:
         return {"scenario": name, "error": f"{type(exc).__name__}: {exc}",
                 "seconds": time.perf_counter() - t0}
+    from smcgen.scenario.run import process_of
+    process = process_of(model)
     u = np.asarray(res.u, float)
-    u_op = (met["input_final"] - u[-1]) if met.get("input_final") is not None else math.nan
+    u_op = float(process.input_op)
     return {"scenario": name, "res": res, "met": met, "settings": st, "end": end_error(res),
             "u_abs_min": float(np.nanmin(u)) + u_op, "u_op": u_op,
+            "x_op": dict(zip(process.names, (float(v) for v in process.operating_point))),
+            "region": {k: tuple(float(b) for b in v) for k, v in process.region.items()},
             "seconds": time.perf_counter() - t0}
 
 
@@ -374,7 +378,7 @@ OUTPUT_STATE = {"cstr_unstable": "T", "chemostat_nmp": "X", "tanks_rd3": "h3",
                 "ch4_vdv_nonisothermal": "CB"}
 
 
-def _trace(ax_y, ax_u, r, label, model, style="-", setpoint=False):
+def _trace(ax_y, ax_u, r, label, model, style="-", setpoint=False, color=None):
     """The output state and the input of a run, absolute units, into two axes."""
     if "error" in r:
         return
@@ -382,12 +386,16 @@ def _trace(ax_y, ax_u, r, label, model, style="-", setpoint=False):
     state = OUTPUT_STATE[model]
     j = list(met["states"]).index(state)
     x = np.asarray(res.x, float).reshape(len(res.t), -1)[:, j]
-    final = met["states"][state]["final"]
-    y_op = final - x[-1] if final is not None else 0.0   # operating point, absolute
-    ax_y.plot(res.t, x + y_op, style, label=label, lw=1)
+    y_op = r["x_op"][state]                                # operating point, absolute
+    ax_y.plot(res.t, x + y_op, style, label=label, lw=1, color=color)
+    if state in r["region"]:                               # a diverging run off the axes
+        lo, hi = r["region"][state]
+        pad = 0.25 * (hi - lo)
+        ax_y.set_ylim(lo - pad, hi + pad)
     if setpoint:
         ax_y.plot(res.t, np.asarray(res.r, float) + y_op, "k:", lw=0.8, label="setpoint")
-    ax_u.plot(res.t, np.asarray(res.u, float) + r["u_op"], style, label=label, lw=0.8)
+    ax_u.plot(res.t, np.asarray(res.u, float) + r["u_op"], style, label=label, lw=0.8,
+              color=color)
 
 
 def plot_pairs(path: Path, title: str, model: str, panels: list) -> None:
@@ -396,7 +404,8 @@ def plot_pairs(path: Path, title: str, model: str, panels: list) -> None:
     baselines dashed)."""
     plt = _plt()
     yname, yunit, uname, uunit, tunit = UNITS[model]
-    fig, axes = plt.subplots(2, len(panels), figsize=(4.2 * len(panels), 6), squeeze=False,
+    fig, axes = plt.subplots(2, len(panels), figsize=(max(7.0, 4.2 * len(panels)), 6),
+                             squeeze=False,
                              sharex="col")
     for c, (sub, runs) in enumerate(panels):
         first = True
@@ -405,7 +414,7 @@ def plot_pairs(path: Path, title: str, model: str, panels: list) -> None:
                 axes[0, c].plot([], [], " ", label=f"{label}: not synthesized")
                 continue
             _trace(axes[0, c], axes[1, c], r, label, model, "-" if i == 0 else "--",
-                   setpoint=first)
+                   setpoint=first, color=f"C{i}")
             first = False
         axes[0, c].set_title(sub, fontsize=9)
         axes[0, c].set_ylabel(f"{yname} [{yunit}]")
