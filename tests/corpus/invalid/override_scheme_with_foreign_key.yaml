@@ -1,4 +1,6 @@
-# Invalid on purpose (tests/test_validation.py): the merged section must suit the overriding scheme; the error points at the override.
+# Invalid on purpose (tests/test_validation.py): a scheme switch keeps only the model's settings the
+# new scheme has (settings.controller_section); a key of the override itself that the new scheme
+# does not know is an error at the override.
 # Based on models/ex2_1_fopdt.yaml with one change.
 # Example 2.1: FOPDT process e^{-8s}/(4s + 1) (2.40), fopdt_smc of thesis §2.1.4.
 smcgen: 1
@@ -22,7 +24,7 @@ scenarios:                   # setpoint step r = 0.5 (docs/method.md: the thesis
     horizon: 100
     setpoint: {value: 0.5, at: 0}
     compare: [camacho_2000]
-    controller: {scheme: adaptive_smc}
+    controller: {scheme: adaptive_smc, alpha: 0.2}
   mismatch:
     title: plant 1.5 e^(-4s)/(2s+1)
     figure: "2.3"
