@@ -68,6 +68,22 @@ def test_setpoints_inside_the_region_are_accepted_outside_refused(engines):
         assert _r(eng) == 0.0
 
 
+def test_seom_smc_checks_its_setpoints_against_the_output_region():
+    """The thesis scheme on the chemostat (its nominal_seom scenario's settings): the same
+    range, the region of X."""
+    model = load_model(MODELS / "chemostat_nmp.yaml")
+    law = synthesize(model, dict(model.scenarios["nominal_seom"]["controller"]))
+    assert law.scheme == "seom_smc"
+    ref = make_reference(law)
+    lo, hi = model.region["X"]
+    ref.set_setpoint(lo)
+    with pytest.raises(ValueError):
+        ref.set_setpoint(hi + 0.01)
+    assert ref.r == pytest.approx(lo - law.constants["YOP"], rel=1e-12)
+    ref.set_setpoint(hi)
+    assert ref.r == pytest.approx(hi - law.constants["YOP"], rel=1e-12)
+
+
 #: model -> (setpoint step in output units, at, horizon, final error bound); measured final
 #: errors: 1.4e-6 K, 2.0e-6 cm, 1.3e-4 g/L (the same for both engines)
 STEPS = {"cstr_unstable": (2.0, 1.0, 10.0, 1e-3),
@@ -96,3 +112,20 @@ def test_a_setpoint_step_is_reached_in_closed_loop(engines):
     if name == "chemostat_nmp":
         # the RHP zero: after the step up the biomass first falls (measured −0.022 g/L)
         assert np.min(ys[0] - plant.x_op[idx]) < -0.01
+
+
+def test_the_scenario_runner_sends_the_setpoint_like_the_plant_here(engines, tmp_path):
+    """The compiled scenario runner (plant and controller in one C call, the setpoint as
+    YOUT_OP + step) on the setpoint_step scenario gives the output this file's own
+    simulation gives (measured: within 1e-8 of the step)."""
+    from smcgen.scenario.run import run_scenario
+    name, model, law, c = engines
+    cls, _, idx = CASES[name]
+    step, at, horizon, _ = STEPS[name]
+    res, _, _ = run_scenario(model, "setpoint_step", tmp_path, controller="runner")
+    plant = cls()
+    c.reset()
+    _, X, U = simulate(plant, c, horizon, setpoint=(at, plant.x_op[idx] + step), substeps=4)
+    assert len(res.y) == len(X)
+    assert np.max(np.abs(res.y - (X[:, idx] - plant.x_op[idx]))) < 1e-6 * step
+    assert np.max(np.abs(res.r - np.where(res.t >= at - 1e-12, step, 0.0))) == 0.0

@@ -195,6 +195,20 @@ def test_without_anti_windup_the_integral_winds_up_and_holds_the_limit(variant, 
     assert n is None or n > 1000
 
 
+@pytest.mark.parametrize("bad", [float("nan"), 400.0])      # 400 K: outside [320, 380] K
+def test_a_rejected_measurement_freezes_the_integral_and_the_gain(bad):
+    law = cstr_law("Tc", "conditional")
+    ref = make_reference(law)
+    for _ in range(30):
+        ref.step([Cstr.x_op[0], Cstr.x_op[1] + 1.0])
+    sigma, k_hat, u_last = ref.sigma, ref.k_hat, ref.u_last
+    assert sigma != 0.0
+    u = ref.step([Cstr.x_op[0], bad])
+    assert ref.status & 1
+    assert u == pytest.approx(law.constants["UOP"] + u_last, rel=1e-15)
+    assert (ref.sigma, ref.k_hat) == (sigma, k_hat)
+
+
 def test_the_outer_loop_of_nmp_smc_does_not_wind_up():
     """chemostat_nmp fed X = X_op − 0.4 g/L: σ_o' = r − y = +0.4 raises r_e until the dilution
     rate is clipped at 0.15 1/h (measured: after 99 samples); from then on σ_o is frozen

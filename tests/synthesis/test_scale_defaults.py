@@ -140,6 +140,22 @@ def test_the_rule_numbers_themselves():
     assert chem["c"] == (1.0,)
 
 
+def test_without_sensor_noise_the_sampled_loop_bound_sets_beta():
+    """cstr_unstable without its sensor_noise: the layer gain is K = 0.5/T_s = 50 1/min, so
+    β = f_max/(b_min (K − λ)) = 85.97/(0.8 (50 − 8.503)) = 2.590 K (with the noise: 14.95)."""
+    text = (MODELS / "cstr_unstable.yaml").read_text()
+    line = "sensor_noise: {CA: 0.002, T: 0.2}   # mol/L, K: the sensors' standard deviations\n"
+    assert line in text
+    law = synthesize(load_model_text(text.replace(line, ""), "cstr_no_noise.yaml"))
+    lam = expected_defaults("cstr_unstable", law)["lambda"]
+    c = law.constants
+    beta = c["FMAX"] / (c["BMIN"] * (0.5 / Cstr.ts - lam))
+    assert beta == pytest.approx(2.5898, rel=1e-4)
+    assert c["BETA"] == pytest.approx(beta, rel=1e-7)
+    assert c["GAMMA"] == pytest.approx(lam ** 2 / beta ** 2, rel=1e-6)
+    assert c["DEADZONE"] == pytest.approx(beta, rel=1e-7)
+
+
 # --- scale invariance: the same process in another time unit ---------------------------
 
 SCALE = 60.0        # the new time unit is 1/60 of the model's (min -> s, h -> min)
