@@ -129,7 +129,7 @@ _PREDICTOR = {"oneOf": [{"type": "null"}, _obj({
     "delay": _nonneg, "form": {"enum": ["auto", "thesis", "reanchored"]}})]}
 #: ``integral:`` of the nonlinear schemes: null/false (off) or the integral sliding surface.
 _INTEGRAL = {"oneOf": [{"type": "null"}, {"const": False}, _obj({
-    "gain": _pos, "anti_windup": {"enum": ["conditional", "none"]}})]}
+    "gain": _pos, "c0": _pos, "anti_windup": {"enum": ["conditional", "none"]}})]}
 _OBSERVER = {"oneOf": [{"type": "null"}, _obj({
     "measured": {"type": "string", "pattern": _NAME},
     "poles": {"type": "array", "items": _stable, "minItems": 1},

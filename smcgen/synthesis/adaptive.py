@@ -120,7 +120,7 @@ def resolve_settings(an: Analysis, overrides, scheme: SchemeName, cls=AdaptiveSe
     if obs and (obs.get("measured") or model.measured[0]) not in model.measured:
         raise SynthesisError(f"observer.measured '{obs.get('measured')}' is not a measured "
                              "state of the model")
-    if list(model.measured) != list(ss.states) and not obs:
+    if set(model.measured) != set(ss.states) and not obs:
         raise SynthesisError(f"{scheme} corrects the predictor with the full measured state "
                              f"(3.20c), but only {', '.join(model.measured)} is measured; "
                              "measure all states or add an observer")
@@ -230,7 +230,8 @@ def surface(an: Analysis, settings, rho: int) -> Surface:
         c = sliding_coefficients(settings.sliding, rho)
         c0 = 0.0
         if use_int:
-            c0 = lam_i * c[0]
+            # integral.c0 (as the resolved settings report it) gives the coefficient itself
+            c0 = float(spec["c0"]) if "c0" in spec else lam_i * c[0]
             _check_hurwitz((c0,) + c)
     elif use_int:
         full = surface_coefficients(lam, rho, lam_i)

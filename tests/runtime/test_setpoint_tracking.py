@@ -45,7 +45,8 @@ def _r(engine) -> float:
 def test_setpoints_inside_the_region_are_accepted_outside_refused(engines):
     name, model, law, c = engines
     cls, out, _ = CASES[name]
-    lo, hi = model.region[out]
+    # the declared setpoint_range (docs/model-format.md), else the output state's region
+    lo, hi = model.setpoint_range or model.region[out]
     yop = cls().x_op[CASES[name][2]]
     assert law.constants["YOP"] == pytest.approx(yop, rel=1e-9)
     width = hi - lo
@@ -70,12 +71,12 @@ def test_setpoints_inside_the_region_are_accepted_outside_refused(engines):
 
 def test_seom_smc_checks_its_setpoints_against_the_output_region():
     """The thesis scheme on the chemostat (its nominal_seom scenario's settings): the same
-    range, the region of X."""
+    range, the declared setpoint_range of X."""
     model = load_model(MODELS / "chemostat_nmp.yaml")
     law = synthesize(model, dict(model.scenarios["nominal_seom"]["controller"]))
     assert law.scheme == "seom_smc"
     ref = make_reference(law)
-    lo, hi = model.region["X"]
+    lo, hi = model.setpoint_range
     ref.set_setpoint(lo)
     with pytest.raises(ValueError):
         ref.set_setpoint(hi + 0.01)

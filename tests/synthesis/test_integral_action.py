@@ -84,12 +84,6 @@ def test_the_resolved_settings_reproduce_the_law():
     assert dict(again.constants) == dict(law.constants)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "integral.gain has two meanings: smcgen/synthesis/adaptive.py:225 reads it as the "
-    "coefficient c_0 when `sliding` is given, :232 as the root λ_I of (s+λ)^(ρ−1)(s+λ_I) "
-    "when it is not, and :396 reports c_0 as the resolved integral.gain. On tanks_rd3 "
-    "(ρ = 3) the resolved gain is c_0 = 1.3027e-05; `integral: {gain: 1.3027e-05}` given "
-    "alone makes c_0 = λ² × 1.3027e-05 = 1.817e-08 (715 times smaller)"))
 def test_the_resolved_integral_gain_means_the_same_when_given_back():
     law = law_of("tanks_rd3")
     gain = law.settings["integral"]["gain"]

@@ -153,12 +153,6 @@ def test_thesis_versus_reanchored_in_closed_loop(start, thesis_max, reanchored_m
     assert reanchored_max[0] < peaks["reanchored"] < reanchored_max[1], peaks
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "smcgen/synthesis/adaptive.py:121 resolve_settings compares list(model.measured) with "
-    "list(ss.states) as ordered lists: cstr_unstable with `measured: [T, CA]` (every state "
-    "measured, in another order) is refused with 'adaptive_smc corrects the predictor with "
-    "the full measured state (3.20c), but only T, CA is measured', although MEAS_IDX maps "
-    "the y[] order to the states"))
 def test_the_full_state_measured_in_another_order_is_the_full_state():
     from smcgen.model.loader import load_model_text
     text = (MODELS / "cstr_unstable.yaml").read_text()

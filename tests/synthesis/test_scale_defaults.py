@@ -87,7 +87,9 @@ def expected_defaults(name: str, law) -> dict:
     out_state = {"cstr_unstable": "T", "tanks_rd3": "h3", "chemostat_nmp": "X"}[name]
     lo, hi = plant.region[out_state]
     span = hi - lo
-    beta = max(f_max / (b_min * (k_layer - lam)), 0.005 * span * lam ** (rho - 1))
+    # at least half the layer's gain is left to the switching term (defaults.boundary_layer)
+    beta = max(f_max / (b_min * max(k_layer - lam, 0.5 * k_layer)),
+               0.005 * span * lam ** (rho - 1))
     return {"poles": poles, "lambda": lam, "lambda_I": lam_i, "c0": c0, "c": tuple(c),
             "k0": lam, "kappa": lam, "leakage": lam / 10.0, "beta": beta,
             "dead_zone": beta, "gamma": lam * lam / beta ** 2,
@@ -110,7 +112,9 @@ def test_the_law_uses_the_rule_numbers(name):
     assert const["C1"] == pytest.approx(want["c"][0], rel=1e-7)
     assert const["CI"] == pytest.approx(want["c0"], rel=1e-7, abs=1e-300)
     if CASES[name][2]:
-        assert st["integral"]["gain"] == pytest.approx(want["c0"], rel=1e-7)
+        # integral.gain is the integral rate λ_I; c0 the coefficient it makes
+        assert st["integral"]["gain"] == pytest.approx(want["lambda_I"], rel=1e-7)
+        assert st["integral"]["c0"] == pytest.approx(want["c0"], rel=1e-7)
         assert st["integral"]["anti_windup"] == "conditional"
     else:
         assert st["integral"] is None
@@ -192,7 +196,8 @@ def law_rescaled(name: str):
 #: constant -> power of the time unit it carries (value_new = value / 60**power)
 RATE_POWERS = {"K0": 1, "KAPPA": 1, "LEAK": 1, "CI": 1, "GAMMA": 2, "FMAX": 1, "KMAX": 1,
                "TS": -1, "BETA": 0, "DEADZONE": 0, "BMIN": 0, "C1": 0, "YOP": 0, "RLO": 0,
-               "RHI": 0, "ASIGN": 0, "KMIN": 1, "LAMBDA_S": 1}   # the last two are 0 here
+               "RHI": 0, "ASIGN": 0, "KMIN": 1, "LAMBDA_S": 1,   # the last two are 0 here
+               "EHOLD": 0}
 #: the input's constants: a temperature (CSTR), a rate (chemostat's dilution rate)
 INPUT_KEYS = ("ULO", "UHI", "UOP")
 
@@ -252,12 +257,6 @@ def test_the_closed_loop_is_the_same_in_physical_time(name):
     assert np.max(np.abs(Um - cls().u_op)) == pytest.approx(-cls.limits[0])
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "smcgen/synthesis/adaptive.py:211 surface(): theta = predictor['delay'] if predictor "
-    "is not None else 0.0, so with `predictor: null` the integral rate uses θ = 0: "
-    "λ_I = λ/4 = 2.1258 1/min on cstr_unstable, although the loop then sees the model's "
-    "whole delay θ = 0.1 min (λ itself is capped with max(θ̃, model.delay), line 212); "
-    "the rule λ_I = 1/(4 (1/λ + θ)) gives 1.1489. Same in nmp.py's no-RHP-zero branch."))
 def test_without_predictor_the_integral_rate_still_counts_the_delay():
     law = synthesize(load_model(MODELS / "cstr_unstable.yaml"), {"predictor": None})
     assert law.settings["predictor"] is None
