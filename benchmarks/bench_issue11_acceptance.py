@@ -21,9 +21,10 @@ the comparison plots (PNG) into ``--out`` (default ``build/issue11``):
    ch. 4 Van de Vusse reactor under the Fig 4.6 disturbances for 10 h (|e| < 1e-3 at the
    end, no singular time, F = F/V·V >= 0, i.e. the absolute dilution rate um >= 0).
 
-The ch. 4 runs and the predictor variants use model copies written into ``DIR/models``
-(a scenario override cannot change the scheme of ch4_vdv_nonisothermal.yaml: its model-level
-``seom:`` key is refused by nmp_smc). Nothing here is asserted by the default test suite;
+The ch. 4 runs and the predictor variants use model copies written into ``DIR/models``; the
+ch. 4 comparison switches the scheme by a scenario override (``controller: {scheme:
+nmp_smc}`` keeps the thesis's settings that nmp_smc has: surface, β, gains, bounds,
+predictor). Nothing here is asserted by the default test suite;
 tests/e2e/test_issue11_acceptance.py (``-m slow``) asserts the criteria.
 """
 from __future__ import annotations
@@ -305,8 +306,9 @@ CH4_SCENARIO = """  fig46_10h:
 
 def ch4_models(out: Path) -> dict:
     """label -> model path of the ch. 4 comparison: the thesis controller (seom_smc, f_max 10
-    as in Fig 4.6); nmp_smc with only scheme and sample_time; nmp_smc with the region of T
-    narrowed to [406, 410] K and the thesis's bounds (the least that synthesizes)."""
+    as in Fig 4.6); nmp_smc with the same (thesis) settings, by a scheme override; nmp_smc
+    with only scheme and sample_time (refused: b_min auto does not exist, L_g h_e changes
+    sign over the thesis's region); nmp_smc with T's region narrowed to [406, 410] K."""
     src = (MODELS / "ch4_vdv_nonisothermal.yaml").read_text()
     ctrl = src.split("\ncontroller:", 1)[1].split("\nscenarios:", 1)[0]
     seom = model_copy(out, "ch4_vdv_nonisothermal", "ch4_seom_10h",
@@ -320,7 +322,13 @@ def ch4_models(out: Path) -> dict:
                                   "  bounds: {f_max: 10.0, b_min: 0.3}",
                        scenarios=CH4_SCENARIO,
                        replace=(("  T: [400.0, 412.0]", "  T: [406.0, 410.0]"),))
-    return {"seom_smc (thesis settings)": seom, "nmp_smc (scheme + sample_time)": nmp,
+    nmp_t = model_copy(out, "ch4_vdv_nonisothermal", "ch4_nmp_10h_thesis",
+                       controller=ctrl,
+                       scenarios=CH4_SCENARIO
+                       + "    controller: {scheme: nmp_smc, bounds: {f_max: 10.0}}\n")
+    return {"seom_smc (thesis settings)": seom,
+            "nmp_smc (thesis settings)": nmp_t,
+            "nmp_smc (scheme + sample_time)": nmp,
             "nmp_smc (T region 406-410 K, thesis bounds)": nmp_r}
 
 

@@ -203,7 +203,12 @@ def _numerator_roots(A: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
                              "ranges or rescale the output")
     if scale > 0:
         c = c / scale
-    num = np.poly(A - np.outer(b, c)) - np.poly(A)
+    with np.errstate(all="ignore"):
+        num = np.poly(A - np.outer(b, c)) - np.poly(A)
+    if not np.all(np.isfinite(num)):
+        raise SynthesisError("the ε-redesign (Fig. 4.2): the zero polynomial of h_e overflows "
+                             "a double at an uncertain-parameter sample (an `uncertain` range "
+                             "far beyond the process's scale); narrow the ranges")
     return polynomial_roots(num[1:] if len(num) > 1 else num)
 
 

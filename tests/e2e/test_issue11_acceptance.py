@@ -125,13 +125,10 @@ def test_chemostat_nmp_smc_settles_where_seom_smc_does_not(nmp_runs):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="nmp_smc is not synthesized on ch4_vdv_nonisothermal: "
-                   "L_g h_e changes sign over the region (-2.43 to 7.32) for every scale of "
-                   "the mirrored zeros; with T's region narrowed to [406, 410] K and the "
-                   "thesis's bounds it runs but |e(10 h)| = 0.124 mol/L, T leaves the region "
-                   "for 6.9 h, tv_u 9.8e4")
 def test_ch4_fig46_nmp_smc_10h(nmp_runs):
-    r = nmp_runs["ch4_vdv_nonisothermal"]["nmp_smc (scheme + sample_time)"]
+    """The thesis's ch. 4 settings with the scheme switched to nmp_smc: |e(10 h)| < 1e-3,
+    no singular time, F >= 0 (the issue's acceptance)."""
+    r = nmp_runs["ch4_vdv_nonisothermal"]["nmp_smc (thesis settings)"]
     j = bench.nmp_judgement("ch4_vdv_nonisothermal", r)
     assert j["pass"], j
 
