@@ -28,6 +28,11 @@ def test_json_validates_against_schema(name, capsys):
     obj = json.loads(out)
     jsonschema.Draft202012Validator(SCHEMA).validate(obj)
     assert obj["name"] == name
+    # the schema leaves the scheme names to the registry (one entry adds a scheme)
+    from smcgen.schemes import scheme_names
+    assert obj["recommended_scheme"] in scheme_names()
+    if obj.get("controller"):
+        assert obj["controller"]["scheme"] in scheme_names()
 
 
 def test_schema_rejects_a_broken_object():
