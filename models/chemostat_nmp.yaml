@@ -77,7 +77,7 @@ scenarios:
     initial: {X: X_op - 0.3}
     # the mirrored zero makes its a(x) change sign over this region (b_min: auto refuses),
     # so its bounds are given: the comparison runs the thesis law as printed
-    controller: {scheme: seom_smc, bounds: {f_max: 0.3, b_min: 1.0}}
+    controller: {scheme: seom_smc, bounds: {f_max: 0.3, b_min: 1.0}, seom: {lambda_s: 0.3}}
   growth_rate_error:
     # mu_max -10 %: D = 0.1012 1/h holds X_op (S = 0.1153 g/L)
     title: true plant mu_max -10 % (physical change)

@@ -301,7 +301,7 @@ class SeomOptions(Settings):
                                   doc="shifts of the ε-redesign (Fig. 4.2)")
     lambda_s: float | None = setting(None, schema=_nonneg, unit="1/time unit",
                                      doc="decay rate of the SEOM, y_s -> y (4.11); default "
-                                     "synthesis.zeros.DEFAULT_LAMBDA_S",
+                                     "1/(10 τ_dom) (synthesis.defaults.default_lambda_s)",
                                      check=_check_number(_nonnegative))
     hold: float | None = setting(0.1, schema={"type": "number", "minimum": 0,
                                               "exclusiveMaximum": 1}, null=None,
@@ -395,17 +395,19 @@ class NfcNetwork(Settings):
 
     terms: int = setting(7, schema={"type": "integer", "minimum": 2, "maximum": 15},
                          doc="Gaussian terms per input (5.24)")
-    alpha: tuple = setting((1.0, 0.01), schema=_numpair,
-                           doc="input scaling α of M = (1 - e^-αs)/(1 + e^-αs) (5.22)",
-                           check=_check_numbers)
+    alpha: tuple | None = setting(None, schema=_numpair,
+                                  doc="input scaling α of M = (1 - e^-αs)/(1 + e^-αs) (5.22); "
+                                  "default (1/δ_ref, 1/(λ δ_ref)), thesis (1, 0.01)",
+                                  check=_check_numbers)
     K3: float = setting(0.5, schema=_num, doc="output gain u_NFC = K3 u* (5.29)",
                         check=_check_number())
     eta: float = setting(0.5, schema=_nonneg, doc="learning rate of the rules (5.30)",
                          check=_check_number(_nonnegative))
     momentum: float = setting(0.0, schema=_nonneg, doc="momentum of the rules (5.30)",
                               check=_check_number(_nonnegative))
-    psi: float = setting(3.0, schema=_pos, doc="blend width ψ, d_s = min(|δ|/ψ, 1) (5.49)",
-                         check=_check_number(_positive))
+    psi: float | None = setting(None, schema=_pos,
+                                doc="blend width ψ, d_s = min(|δ|/ψ, 1) (5.49); default δ_ref, "
+                                "thesis 3", check=_check_number(_positive))
     width: float = setting(0.25, schema=_pos, doc="initial membership width b_ij (5.24)",
                            check=_check_number(_positive))
     mode: str = setting("blend", schema={"enum": ["blend", "nfc_only", "smc_only"]},

@@ -272,7 +272,8 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
                               fastest_rate=rate, u_limits=tuple(settings["input_limits"]),
                               setpoint=float(value), setpoint_at=float(at),
                               record_observer=observed)
-    warnings: list = []
+    # the law's failed assumptions come first: they explain what the metrics show
+    warnings: list = [f"scenario {name}: {w}" for w in settings.get("assumption_warnings") or ()]
     process = process_of(model)
     met = _judged(res, metrics(res), process, model, name, "the closed loop", warnings)
     met["final_abs_error"] = float(np.abs(res.y[-1] - res.r[-1]))

@@ -368,9 +368,21 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
                              "adaptive gain is projected onto [0, k_max]: raise k_max")
 
     a_guard = A_GUARD_FRACTION * abs(a_op)
+    # the scheme's assumptions that do not hold: repeated by every scenario's verdict
+    warnings = list(sf.notes)
     if noise:
-        notes.append(_command_noise(model, noise, grad_delta, b, output, x, at0, at_start,
-                                    k0 + f_max / (beta * b_min), a_op, sf.c0))
+        text = _command_noise(model, noise, grad_delta, b, output, x, at0, at_start,
+                              k0 + f_max / (beta * b_min), a_op, sf.c0)
+        notes.append(text)
+        if "it will chatter" in text:
+            warnings.append(text)
+    if an.matching == "unmatched":
+        early = ", ".join(f"{k} = {v}" for k, v in (("κ", an.kappa), ("w", an.w))
+                          if v is not None and v < rho)
+        warnings.append(f"the uncertainty is unmatched (it enters the output's derivatives "
+                        f"before the input, {early} < ρ = {rho}): f_max and "
+                        "b_min (3.16)-(3.17) do not bound it, so the sliding law does not "
+                        "reject it; only the integral action removes its offset")
 
     po = predictor_observer(an, settings, ts, sf.predictor)
     use_pred, steps, observer, meas_idx = po.use_pred, po.steps, po.observer, po.meas_idx
@@ -405,7 +417,7 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
                       if sf.anti_windup else "none"} if use_int else None),
         "observer": observer, "input_limits": [lo, hi], "a_guard": a_guard,
         "rk4_substeps": substeps, "title": model.title, "time_unit": model.time_unit,
-        "derived": rules,
+        "derived": rules, "assumption_warnings": warnings,
         **(extra_settings or {}),
     }
     return ControllerLaw(

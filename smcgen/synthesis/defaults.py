@@ -45,7 +45,7 @@ from smcgen.ir import Analysis
 
 __all__ = ["TimeScales", "Tuning", "time_scales", "surface_rate", "surface_coefficients",
            "integral_rate", "boundary_layer", "output_span", "noise_gain", "STEADY_FRACTION",
-           "NOISE_SHARE"]
+           "NOISE_SHARE", "default_lambda_s", "BLEND_SLOWDOWN"]
 
 #: The boundary layer is at least this fraction of the output's range (× λ^{ρ−1}).
 STEADY_FRACTION = 0.005
@@ -230,3 +230,26 @@ def noise_gain(sigma_delta: float, a_op: float, half_range: float) -> float | No
     if not sigma_delta > 0:
         return None
     return NOISE_SHARE * half_range * abs(a_op) / sigma_delta
+
+
+#: The SEOM's blend moves this many times slower than the slowest open-loop mode.
+BLEND_SLOWDOWN = 10.0
+
+
+def default_lambda_s(an) -> tuple[float, str]:
+    """(λ_s, rule) of ``seom_smc`` without ``seom.lambda_s``: 1/(10 τ_dom), the blend
+    y_s = y + (y_e − y) e^{−λ_s t} (4.11) ten times slower than the slowest stable mode, so
+    that the closed loop follows the moving output (the thesis's 0.3 1/h is a number in
+    its ch. 4 hours; the ch. 4 model pins it).
+
+    >>> from types import SimpleNamespace as N
+    >>> default_lambda_s(N(linearization=N(poles=(-96.5, -33.1 + 9.8j, -33.1 - 9.8j))))[0]
+    3.3100000000000005
+    """
+    sc = time_scales(an, 0.0, 1.0)
+    if sc.tau_dom is not None:
+        lam = 1.0 / (BLEND_SLOWDOWN * sc.tau_dom)
+        return lam, f"λ_s = 1/(10 τ_dom) = {lam:.4g} (the slowest stable mode, τ_dom = " \
+                    f"{sc.tau_dom:.4g})"
+    lam = sc.unstable_pole / BLEND_SLOWDOWN if sc.unstable else 0.3
+    return lam, f"λ_s = {lam:.4g} (no stable mode)"

@@ -49,6 +49,12 @@ from smcgen.synthesis.adaptive import (
     setpoint_window,
     sliding_coefficients,
 )
+from smcgen.synthesis.defaults import (
+    output_span,
+    surface_coefficients,
+    surface_rate,
+    time_scales,
+)
 
 __all__ = ["synthesize_nfc", "table_5_1_weights", "MODES"]
 
@@ -89,14 +95,21 @@ def synthesize_nfc(an: Analysis, overrides: Mapping | None = None) -> Controller
     x = ss.x
     nominal = model.nominal_values()
     rho = an.relative_degree
-    c = sliding_coefficients(settings.sliding, rho)
+    ts = float(settings.sample_time)
+    lam, lam_rule = surface_rate(time_scales(an, model.delay, ts))
+    derived = {}
+    if settings.sliding is None:
+        c = surface_coefficients(lam, rho)[1:]
+        derived["sliding.c"] = f"(s + λ)^{rho - 1}, {lam_rule}"
+    else:
+        c = sliding_coefficients(settings.sliding, rho)
     xi = [sp.sympify(e).xreplace(nominal) for e in an.lie[:rho]]
     nf = an.normal_form
     a = sp.sympify(nf.a).xreplace(nominal)
     b = sp.sympify(nf.b).xreplace(nominal)
     delta = sp.Add(*[ci * e for ci, e in zip(c, xi)])
     cxi = sp.Add(*[c[i] * xi[i + 1] for i in range(rho - 1)]) if rho > 1 else sp.S.Zero
-    ts, gamma = float(settings.sample_time), float(settings.gamma)
+    gamma = float(settings.gamma)
     if gamma <= 0:
         raise SynthesisError("controller.gamma must be > 0: the reaching condition "
                              "δδ̇ ≤ −γ|δ| (Appendix C)")
@@ -115,6 +128,18 @@ def synthesize_nfc(an: Analysis, overrides: Mapping | None = None) -> Controller
     nfc = settings.nfc.as_dict()          # numbers as written: they go into the manifest
     est = settings.estimator.as_dict()
     n = int(nfc["terms"])
+    # the NFC's inputs e = −δ, −δ̇ scaled so that one reference deviation δ_ref (a tenth of
+    # the output's range, × λ^{ρ−1} as δ is) maps to M ≈ 0.46 (tanh(1/2)), and δ̇ ≈ λ δ_ref
+    lo_u, hi_u = model.input_limits
+    span, _ = output_span(an, model.region, hi_u - lo_u)
+    d_ref = 0.1 * span * lam ** (rho - 1)
+    if nfc["alpha"] is None:
+        nfc["alpha"] = [1.0 / d_ref, 1.0 / (lam * d_ref)]
+        derived["nfc.alpha"] = (f"(1/δ_ref, 1/(λ δ_ref)) with δ_ref = 0.1 × output span "
+                                f"{span:.4g} × λ^(ρ−1) = {d_ref:.4g}, {lam_rule}")
+    if nfc["psi"] is None:
+        nfc["psi"] = d_ref
+        derived["nfc.psi"] = f"ψ = δ_ref = {d_ref:.4g}"
     alpha = [float(v) for v in nfc["alpha"]]
     mode = nfc["mode"]
     if mode not in MODES:
@@ -177,6 +202,7 @@ def synthesize_nfc(an: Analysis, overrides: Mapping | None = None) -> Controller
                 "width": float(nfc["width"])},
         "estimator": {**dict(est), "inputs": m1},
         "title": model.title, "time_unit": model.time_unit,
+        **({"derived": derived} if derived else {}),
     }
     notes = [f"B(x) = {B}, A(x) = ({A1})·{ubar:g} over the corners of the uncertain box "
              "(5.15)-(5.16)"]

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import replace
 
 import sympy as sp
 
@@ -33,7 +34,8 @@ from smcgen.schemes import SchemeName
 from smcgen.settings import SeomSettings
 from smcgen.symbolic import Undecidable, vanishes
 from smcgen.synthesis.adaptive import E, assemble, resolve_settings, surface
-from smcgen.synthesis.zeros import DEFAULT_LAMBDA_S, b_min_hat_of, design_zeros
+from smcgen.synthesis.defaults import default_lambda_s
+from smcgen.synthesis.zeros import b_min_hat_of, design_zeros
 
 __all__ = ["synthesize_seom"]
 
@@ -61,8 +63,11 @@ def synthesize_seom(an: Analysis, overrides: Mapping | None = None) -> Controlle
     df = [sp.sympify(e).xreplace(fixed) for e in ss.df]
     dg = [sp.sympify(e).xreplace(fixed) for e in ss.dg]
     h = sp.sympify(ss.h).xreplace(nominal)
-    lam = float(DEFAULT_LAMBDA_S if settings.seom.lambda_s is None
-                else settings.seom.lambda_s)   # >= 0: checked by SeomSettings
+    lam_rule = None
+    if settings.seom.lambda_s is None:
+        lam, lam_rule = default_lambda_s(an)
+    else:
+        lam = float(settings.seom.lambda_s)   # >= 0: checked by SeomSettings
     extra = sp.Add(*[e * p for e, p in zip(se.epsilon, se.psi.functions)])     # h_e − h
     he = h + extra
     lg_he = lie_derivative(he, g, x)
@@ -74,6 +79,8 @@ def synthesize_seom(an: Analysis, overrides: Mapping | None = None) -> Controlle
         raise SynthesisError("the auxiliary output h_e has relative degree > 1; seom_smc "
                              "implements the relative-degree-1 case of the thesis")
     sf = surface(an, settings, 1)
+    if lam_rule:
+        sf = replace(sf, rules={**sf.rules, "seom.lambda_s": lam_rule})
     c = sf.c
     hs = h + E * extra
     lg_h = lie_derivative(h, g, x)

@@ -33,6 +33,7 @@ from smcgen.analysis.seom import PsiAnalysis
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis
 from smcgen.symbolic import numeric_function
+from smcgen.synthesis.defaults import default_lambda_s
 
 __all__ = ["DEFAULT_LAMBDA_S", "SeomDesign", "Redesign", "assign_zeros", "seom",
            "redesign_epsilon", "b_min_hat_of", "design_zeros"]
@@ -280,7 +281,8 @@ def design_zeros(an: Analysis, options, b_min_hat: float | None = None
         The process analysis; its Ψ_j facts (``an.psi``, computed for a non-minimum-phase
         output) or, for a minimum-phase one, :func:`smcgen.analysis.process_psi`.
     options : smcgen.settings.SeomOptions
-        ``zeros`` (None or ``auto``: z⁰), ``lambda_s`` (None: :data:`DEFAULT_LAMBDA_S`),
+        ``zeros`` (None or ``auto``: z⁰), ``lambda_s`` (None: derived,
+        :func:`smcgen.synthesis.defaults.default_lambda_s`),
         ``shift``, ``samples`` (None: 200) and ``max_iterations`` (None: 20).
     b_min_hat : float, optional
         The controller's b̂_min, for ``b_min_hat_lost_time``.
@@ -308,7 +310,7 @@ def design_zeros(an: Analysis, options, b_min_hat: float | None = None
     psi = an.psi if an.psi is not None else process_psi(model, zeros)
     notes = []
     given = options.zeros
-    lam = float(DEFAULT_LAMBDA_S if options.lambda_s is None else options.lambda_s)
+    lam = float(default_lambda_s(an)[0] if options.lambda_s is None else options.lambda_s)
     bhat = b_min_hat
     seom_res = seom(psi, dg, x, lin.B, lin.C, P, zeros, at_op, unc_boxes,
                     None if given in (None, "auto") else given, lam, bhat)
