@@ -17,6 +17,8 @@ the comparison plots (PNG) into ``--out`` (default ``build/issue11``):
    no state outside its region);
 3. cstr_unstable: the thesis predictor (3.20) against the re-anchored one on every scenario
    (scenario override ``controller: {predictor: {form: ...}}``);
+3b. the cost of the two predictor forms in C: the compiled step of cstr_unstable timed
+   side by side (ctypes; the re-anchored one integrates θ/T_s = 10 RK4 steps per sample).
 4. seom_smc against nmp_smc on chemostat_nmp (``nominal_seom`` / ``nominal``) and on the
    ch. 4 Van de Vusse reactor under the Fig 4.6 disturbances for 10 h (|e| < 1e-3 at the
    end, no singular time, F = F/V·V >= 0, i.e. the absolute dilution rate um >= 0).
@@ -463,6 +465,33 @@ def plot_montecarlo(path: Path, mcs: list) -> None:
 
 
 # -- main ---------------------------------------------------------------------------------
+def predictor_cost_rows(out: Path) -> list:
+    """The compiled step of cstr_unstable with the thesis predictor (one RK4 step per
+    sample, x~ from the x* history) and with the re-anchored one (θ/T_s = 10 RK4 steps from
+    the measured state), timed side by side in this process through ctypes."""
+    import statistics
+
+    from smcgen.pipeline import compile as compile_model
+    rows, base = [], None
+    model = load_model(MODELS / "cstr_unstable.yaml")
+    y = [model.state_space.operating_point[s] + 0.01 for s in model.measured]
+    for form in ("thesis", "reanchored"):
+        ctrl = compile_model(model, out / "cost" / form,
+                             overrides={"predictor": {"form": form}})
+        times = []
+        for _ in range(5):
+            ctrl.reset()
+            t0 = time.perf_counter()
+            for _ in range(2000):
+                ctrl.step(y)
+            times.append((time.perf_counter() - t0) / 2000 * 1e6)
+        med = statistics.median(times)
+        base = base or med
+        rows.append((form, ctrl.manifest["int_constants"]["DELAY_STEPS"], f"{med:.2f}",
+                     f"{med / base:.2f}"))
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true",
@@ -509,6 +538,10 @@ def main() -> None:
                "cstr_unstable: thesis predictor (3.20) vs re-anchored, every scenario",
                "cstr_unstable",
                [(sc, [("thesis", th), ("re-anchored", re)]) for sc, th, re in pairs])
+
+    print("\n== 3b. cost of the predictor forms in C (ctypes step, median of 5 x 2000) ==")
+    print(table(predictor_cost_rows(out), ("predictor", "samples in flight", "µs/step",
+                                            "ratio to thesis")))
 
     print("\n== 4. seom_smc vs nmp_smc ==")
     nr = nmp_runs(out, build)
