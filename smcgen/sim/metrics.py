@@ -40,7 +40,9 @@ def metrics(res) -> dict:
     t, e, u = res.t, res.y - res.r, res.u
     step = float(np.max(np.abs(np.diff(res.r)))) if len(res.r) > 1 else 0.0
     ref = step if step > 0 else abs(float(e[0]))
-    band = 0.02 * ref if ref > 0 else 1e-12
+    # a disturbance-only run (no step, no initial error): 2 % of its largest excursion
+    peak = float(np.max(np.abs(e))) if len(e) and np.all(np.isfinite(e)) else 0.0
+    band = 0.02 * (ref if ref > 0 else peak) if (ref > 0 or peak > 0) else 1e-12
     direction = np.sign(e[0]) if step == 0 else -np.sign(res.r[-1] - res.r[0])
     over = float(np.max(-direction * e)) if direction != 0 else 0.0
     lo, hi = res.u_limits
@@ -103,8 +105,11 @@ def output_settling_time(res, settling_time):
         return settling_time
     r = np.asarray(res.r, float).reshape(len(e), -1)
     step = float(np.max(np.abs(np.diff(r, axis=0)))) if len(e) > 1 else 0.0
-    ref = max(step, float(np.max(np.abs(e[0]))), 1e-12)
-    return settled_within(np.asarray(res.t), np.max(np.abs(e), axis=1), 0.02 * ref)
+    ref = max(step, float(np.max(np.abs(e[0]))))
+    if ref == 0:                       # disturbance-only: 2 % of the largest excursion
+        ref = float(np.max(np.abs(e)))
+    return settled_within(np.asarray(res.t), np.max(np.abs(e), axis=1),
+                          0.02 * max(ref, 1e-12))
 
 
 @dataclass(frozen=True)
