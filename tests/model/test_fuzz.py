@@ -98,16 +98,23 @@ def expressions(names):
     return st.one_of(grammar, grammar, grammar, junk)
 
 
-def _paths(node, path=()):
-    """(path, value) of every node below the top of a parsed YAML document."""
+def _paths(node, path=(), _seen=None):
+    """(path, value) of every node below the top of a parsed YAML document.
+
+    A mutation may put a mapping inside itself (the 20 000-example run drew one, and this
+    generator recursed until Python's limit): a node already on the current path is not
+    entered again, so the walk ends on a cyclic document too."""
+    seen = (_seen or frozenset()) | {id(node)}
     if isinstance(node, dict):
         for k, v in node.items():
             yield path + (k,), v
-            yield from _paths(v, path + (k,))
+            if id(v) not in seen:
+                yield from _paths(v, path + (k,), seen)
     elif isinstance(node, list):
         for i, v in enumerate(node):
             yield path + (i,), v
-            yield from _paths(v, path + (i,))
+            if id(v) not in seen:
+                yield from _paths(v, path + (i,), seen)
 
 
 def _set(doc, path, value):
