@@ -39,7 +39,7 @@ from smcgen.budgets import BudgetExceeded
 from smcgen.errors import AnalysisError
 from smcgen.ir import Analysis, Linearization, ProcessKind, ProcessModel, freeze
 
-__all__ = ["analyze_model", "process_psi"]
+__all__ = ["analyze_model", "process_psi", "nominal_dynamics"]
 
 
 def _controller_section(model: ProcessModel, notes: list) -> dict | None:
@@ -55,6 +55,20 @@ def _controller_section(model: ProcessModel, notes: list) -> dict | None:
             raise AnalysisError(f"controller.sliding.Q: {exc}") from None
         ctrl["sliding"] = {**sliding, "c": [c1, c2], "from": "optimal surface (2.14)"}
     return ctrl
+
+
+def nominal_dynamics(model: ProcessModel) -> tuple:
+    """(f, g, df, dg, h) of a state-space model in deviation variables: f, g and h at the
+    nominal parameters, the uncertainty Δf, Δg with the fixed parameters substituted and the
+    uncertain ones left as symbols (what the analysis and every synthesis start from)."""
+    ss = model.state_space
+    nominal = model.nominal_values()
+    fixed = {model.symbols[k]: v for k, v in model.parameters.items()}
+    return ([sp.sympify(e).xreplace(nominal) for e in ss.f],
+            [sp.sympify(e).xreplace(nominal) for e in ss.g],
+            [sp.sympify(e).xreplace(fixed) for e in ss.df],
+            [sp.sympify(e).xreplace(fixed) for e in ss.dg],
+            sp.sympify(ss.h).xreplace(nominal))
 
 
 def _dev_boxes(model: ProcessModel) -> dict:
@@ -103,12 +117,7 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
     notes: list[str] = []
     x = ss.x
     nominal = model.nominal_values()
-    fixed = {model.symbols[k]: v for k, v in model.parameters.items()}
-    f = [sp.sympify(e).xreplace(nominal) for e in ss.f]
-    g = [sp.sympify(e).xreplace(nominal) for e in ss.g]
-    h = sp.sympify(ss.h).xreplace(nominal)
-    df = [sp.sympify(e).xreplace(fixed) for e in ss.df]
-    dg = [sp.sympify(e).xreplace(fixed) for e in ss.dg]
+    f, g, df, dg, h = nominal_dynamics(model)
     at_op = {xs: sp.Integer(0) for xs in x}
     unc_boxes = {model.symbols[k]: (p.low, p.high) for k, p in model.uncertain.items()}
     dev_boxes = _dev_boxes(model)

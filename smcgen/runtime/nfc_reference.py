@@ -50,14 +50,6 @@ class NfcReference(NonlinearReferenceBase):
         self.xo = list(a["XO0"])
         self.status = 0
 
-    def set_setpoint(self, r: float) -> None:
-        """Output setpoint in absolute units; ValueError outside [RLO, RHI] (as the C)."""
-        rd = float(r) - self.c["YOP"]
-        if not (math.isfinite(rd) and self.c["RLO"] <= rd <= self.c["RHI"]):
-            raise ValueError(f"{self.law.name}: setpoint {r!r} refused (not finite or outside "
-                             "the accepted range)")
-        self.r = rd
-
     @property
     def state(self) -> dict:
         return {"xs": np.array(self.xs), "xt": np.array(self.xt), "w": np.array(self.w),

@@ -63,6 +63,7 @@ class NonlinearReferenceBase:
     xo: list[float]
     ubuf: list[float]
     head: int
+    r: float
 
     def __init__(self, law: ControllerLaw):
         self.law = law
@@ -92,6 +93,15 @@ class NonlinearReferenceBase:
 
     def reset(self) -> None:  # pragma: no cover - each scheme resets its own state
         raise NotImplementedError
+
+    def set_setpoint(self, r: float) -> None:
+        """Output setpoint in absolute units; ValueError outside [RLO, RHI] (as the C's
+        NAME_set_setpoint, which returns NAME_ERR_RANGE and keeps the setpoint)."""
+        rd = float(r) - self.c["YOP"]
+        if not (math.isfinite(rd) and self.c["RLO"] <= rd <= self.c["RHI"]):
+            raise ValueError(f"{self.law.name}: setpoint {r!r} refused (not finite or outside "
+                             "the accepted range)")
+        self.r = rd
 
     def _measure(self, y):
         """(deviation state with the measured entries, valid) as the C reads y."""
@@ -150,14 +160,6 @@ class ReferenceController(NonlinearReferenceBase):
         self.xo = list(self.law.arrays["XO0"])
         self.status = 0
 
-    def set_setpoint(self, r: float) -> None:
-        """Output setpoint in absolute units; ValueError outside [RLO, RHI] (as the C)."""
-        rd = float(r) - self.c["YOP"]
-        if not (math.isfinite(rd) and self.c["RLO"] <= rd <= self.c["RHI"]):
-            raise ValueError(f"{self.law.name}: setpoint {r!r} refused (not finite or outside "
-                             "the accepted range)")
-        self.r = rd
-
     @property
     def state(self) -> dict:
         return {"xs": np.array(self.xs), "xt": np.array(self.xt), "ubuf": np.array(self.ubuf),
@@ -191,32 +193,51 @@ class ReferenceController(NonlinearReferenceBase):
                 if not all(math.isfinite(v) for v in (delta, a, b, em)):
                     valid = False
         if valid:
-            s = delta / c["BETA"]
-            s = 1.0 if s > 1.0 else (-1.0 if s < -1.0 else s)
-            v = -self.k_hat * delta - s * (c["FMAX"] + c["KAPPA"] * abs(delta)) / c["BMIN"]
-            den = a
-            if abs(a) < c["AGUARD"]:
-                den = c["ASIGN"] * c["AGUARD"]
-                flags |= STATUS_A_GUARD
+            v = self._reaching(delta)
+            den, flags = self._guarded(a, flags)
             cmd = (v - b - c["CI"] * em) / den if use_int else (v - b) / den
             if not math.isfinite(cmd):
                 valid = False
         raw = cmd if valid else self.u_last
         cmd, flags = hold_and_clip(cmd, valid, flags, self.u_last, c)
         if valid:
-            dz = max(abs(delta) - c["DEADZONE"], 0.0)
-            k = self.k_hat + c["TS"] * (c["GAMMA"] * dz * dz - c["LEAK"] * (self.k_hat - c["K0"]))
-            self.k_hat = c["KMAX"] if k > c["KMAX"] else (c["KMIN"] if k < c["KMIN"] else k)
+            self._adapt(delta)
             if use_int and (not i.get("ANTI_WINDUP") or raw == cmd
                             or c["ASIGN"] * em * (raw - cmd) > 0.0):
                 self.sigma += c["TS"] * em
+        return self._finish(y, valid, cmd, delta, flags)
+
+    # -- the parts of the ch. 3 step shared by the schemes built on it ----------------
+    def _reaching(self, delta: float) -> float:
+        """v̂ = −k̂ δ − sat(δ/β) (f̂_max + κ|δ|)/b̂_min (3.22)."""
+        c = self.c
+        s = delta / c["BETA"]
+        s = 1.0 if s > 1.0 else (-1.0 if s < -1.0 else s)
+        return -self.k_hat * delta - s * (c["FMAX"] + c["KAPPA"] * abs(delta)) / c["BMIN"]
+
+    def _guarded(self, a: float, flags: int) -> tuple:
+        """(divisor, flags): a, or ±a_guard with bit 4 when |a| is below the guard."""
+        c = self.c
+        if abs(a) < c["AGUARD"]:
+            return c["ASIGN"] * c["AGUARD"], flags | STATUS_A_GUARD
+        return a, flags
+
+    def _adapt(self, delta: float) -> None:
+        """k̂' = γ̃ δ_Δ² − leak (k̂ − k̂(0)), explicit Euler, projected onto [KMIN, KMAX]."""
+        c = self.c
+        dz = max(abs(delta) - c["DEADZONE"], 0.0)
+        k = self.k_hat + c["TS"] * (c["GAMMA"] * dz * dz - c["LEAK"] * (self.k_hat - c["K0"]))
+        self.k_hat = c["KMAX"] if k > c["KMAX"] else (c["KMIN"] if k < c["KMIN"] else k)
+
+    def _finish(self, y, valid: bool, cmd: float, delta: float, flags: int) -> float:
+        """The end of every step: predictor and observer, clock, monitoring, status."""
         self._advance(y, valid, cmd)
         self.u_last = cmd
-        self.t += c["TS"]
+        self.t += self.c["TS"]
         if valid:
             self.delta = delta
         self.status = int(flags)
-        return cmd + c["UOP"]
+        return cmd + self.c["UOP"]
 
 
 class NmpReference(ReferenceController):
@@ -255,31 +276,19 @@ class NmpReference(ReferenceController):
                 if not all(math.isfinite(v) for v in (delta, a, b, eo)):
                     valid = False
         if valid:
-            s = max(-1.0, min(1.0, delta / c["BETA"]))
-            v = -self.k_hat * delta - s * (c["FMAX"] + c["KAPPA"] * abs(delta)) / c["BMIN"]
-            den = a
-            if abs(a) < c["AGUARD"]:
-                den = c["ASIGN"] * c["AGUARD"]
-                flags |= STATUS_A_GUARD
+            v = self._reaching(delta)
+            den, flags = self._guarded(a, flags)
             cmd = (v - b) / den
             if not math.isfinite(cmd):
                 valid = False
         raw = cmd if valid else self.u_last
         cmd, flags = hold_and_clip(cmd, valid, flags, self.u_last, c)
         if valid:
-            dz = max(abs(delta) - c["DEADZONE"], 0.0)
-            k = self.k_hat + c["TS"] * (c["GAMMA"] * dz * dz - c["LEAK"] * (self.k_hat - c["K0"]))
-            self.k_hat = c["KMAX"] if k > c["KMAX"] else (c["KMIN"] if k < c["KMIN"] else k)
+            self._adapt(delta)
             if raw == cmd or c["ASIGN"] * c["KO"] * eo * (raw - cmd) < 0.0:
                 self.sigma_o += c["TS"] * eo
             self.r_e = re
-        self._advance(y, valid, cmd)
-        self.u_last = cmd
-        self.t += c["TS"]
-        if valid:
-            self.delta = delta
-        self.status = int(flags)
-        return cmd + c["UOP"]
+        return self._finish(y, valid, cmd, delta, flags)
 
 
 class LinearReference:

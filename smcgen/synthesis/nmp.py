@@ -44,7 +44,7 @@ from itertools import product
 import numpy as np
 import sympy as sp
 
-from smcgen.analysis import process_psi
+from smcgen.analysis import nominal_dynamics, process_psi
 from smcgen.analysis.bounds import b_min as compute_b_min
 from smcgen.analysis.lie import lie_derivative
 from smcgen.analysis.seom import desired_zeros_default
@@ -222,12 +222,7 @@ def synthesize_nmp(an: Analysis, overrides: Mapping | None = None) -> Controller
     ss = model.state_space
     x = ss.x
     nominal = model.nominal_values()
-    fixed = {model.symbols[k]: v for k, v in model.parameters.items()}
-    f = [sp.sympify(e).xreplace(nominal) for e in ss.f]
-    g = [sp.sympify(e).xreplace(nominal) for e in ss.g]
-    df = [sp.sympify(e).xreplace(fixed) for e in ss.df]
-    dg = [sp.sympify(e).xreplace(fixed) for e in ss.dg]
-    h = sp.sympify(ss.h).xreplace(nominal)
+    f, g, df, dg, h = nominal_dynamics(model)
     bounds = settings.bounds
     b_min_given = isinstance(bounds, Mapping) and isinstance(bounds.get("b_min"), (int, float))
     aux = auxiliary_output(an, settings.nmp.zeros, f, g, dg, h, x, b_min_given)

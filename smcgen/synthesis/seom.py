@@ -26,6 +26,7 @@ from dataclasses import replace
 
 import sympy as sp
 
+from smcgen.analysis import nominal_dynamics
 from smcgen.analysis.bounds import b_min as compute_b_min
 from smcgen.analysis.lie import lie_derivative
 from smcgen.errors import SynthesisError
@@ -57,12 +58,7 @@ def synthesize_seom(an: Analysis, overrides: Mapping | None = None) -> Controlle
     ss = model.state_space
     x = ss.x
     nominal = model.nominal_values()
-    fixed = {model.symbols[k]: v for k, v in model.parameters.items()}
-    f = [sp.sympify(e).xreplace(nominal) for e in ss.f]
-    g = [sp.sympify(e).xreplace(nominal) for e in ss.g]
-    df = [sp.sympify(e).xreplace(fixed) for e in ss.df]
-    dg = [sp.sympify(e).xreplace(fixed) for e in ss.dg]
-    h = sp.sympify(ss.h).xreplace(nominal)
+    f, g, df, dg, h = nominal_dynamics(model)
     lam_rule = None
     if settings.seom.lambda_s is None:
         lam, lam_rule = default_lambda_s(an)

@@ -27,7 +27,7 @@ from itertools import product
 import numpy as np
 import sympy as sp
 
-from smcgen.analysis import process_psi
+from smcgen.analysis import nominal_dynamics, process_psi
 from smcgen.analysis.linear import polynomial_roots
 from smcgen.analysis.seom import PsiAnalysis
 from smcgen.errors import SynthesisError
@@ -296,12 +296,7 @@ def design_zeros(an: Analysis, options, b_min_hat: float | None = None
     model = an.model
     ss = model.state_space
     x = ss.x
-    nominal = model.nominal_values()
-    fixed = {model.symbols[k]: v for k, v in model.parameters.items()}
-    f = [sp.sympify(e).xreplace(nominal) for e in ss.f]
-    g = [sp.sympify(e).xreplace(nominal) for e in ss.g]
-    df = [sp.sympify(e).xreplace(fixed) for e in ss.df]
-    dg = [sp.sympify(e).xreplace(fixed) for e in ss.dg]
+    f, g, df, dg, _ = nominal_dynamics(model)
     at_op = {xs: sp.Integer(0) for xs in x}
     unc_boxes = {model.symbols[k]: (p.low, p.high) for k, p in model.uncertain.items()}
     lin = an.linearization
