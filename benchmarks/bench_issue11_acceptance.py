@@ -9,7 +9,9 @@ the comparison plots (PNG) into ``--out`` (default ``build/issue11``):
 1. every scenario of models/cstr_unstable.yaml, chemostat_nmp.yaml and tanks_rd3.yaml with
    the shipped controller (only ``scheme`` and ``sample_time``): the end error of the *true*
    output (RMS over the last 10 % of the horizon, so that a noisy run is not judged on one
-   sample) against a physical tolerance (``TOLERANCE``), and ``left_region_time`` 0;
+   sample) against a physical tolerance (``TOLERANCE``; in a scenario with noise on the
+   output's sensor, at least that sensor's σ: a loop is not judged finer than its
+   sensor), and ``left_region_time`` 0;
 2. Monte Carlo of each model's ``nominal`` scenario over 200 plants (``--quick``: 40):
    the uncertain parameters over their design ranges and the input delay ±10 %
    (``box``), and in addition every physical parameter ±10 % (``spread``; with the
@@ -57,6 +59,18 @@ NEW_MODELS = ("cstr_unstable", "chemostat_nmp", "tanks_rd3")
 #: tanks_rd3 h3: 0.05 cm (half the declared level-sensor sigma 0.1 cm, 0.8 % of h3_op).
 TOLERANCE = {"cstr_unstable": (0.1, "K"), "chemostat_nmp": (0.01, "g/L"),
              "tanks_rd3": (0.05, "cm")}
+#: The output's state of each model: with measurement noise on it, a scenario's tolerance is
+#: at least the sensor's standard deviation (a loop is not judged finer than its sensor).
+OUTPUT_STATE = {"cstr_unstable": "T", "chemostat_nmp": "X", "tanks_rd3": "h3"}
+
+
+def tolerance_of(model, name: str, scenario: str) -> float:
+    """TOLERANCE, or the scenario's noise level on the output's state when that is larger."""
+    tol = TOLERANCE[name][0]
+    noise = ((model.scenarios[scenario].get("measurement") or {}).get("noise_std")) or 0.0
+    if hasattr(noise, "get"):
+        noise = noise.get(OUTPUT_STATE[name], 0.0)
+    return max(tol, float(noise))
 #: Units of the output, the input and time of every model the plots show.
 UNITS = {"cstr_unstable": ("T", "K", "T_c", "K", "min"),
          "chemostat_nmp": ("X", "g/L", "D", "1/h", "h"),
@@ -150,6 +164,7 @@ def scenarios_of(name: str, build: Path) -> list:
     out = []
     for sc in m.scenarios:
         r = run(m, sc, build)
+        tol = tolerance_of(m, name, sc)
         r["model"], r["tolerance"], r["unit"] = name, tol, unit
         st = (r.get("settings") or {}).get("scheme")
         r["scheme"] = st

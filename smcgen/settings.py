@@ -351,6 +351,11 @@ class AdaptiveSettings(Settings):
                                "λ_I = 1/(4 (1/λ + θ)); null or false: off")
     observer: Mapping | None = setting(None, schema=_OBSERVER,
                                        doc="sliding observer (4.56) of unmeasured states")
+    measurement_filter: object = setting(
+        AUTO, schema={"oneOf": [{"type": "null"}, {"const": False},
+                                _obj({"time_constant": _pos})]}, null=None,
+        unit="time unit", doc="first-order filter of the measurements {time_constant}; absent: "
+        "on with 0.1/λ when the model declares sensor_noise; null or false: off")
 
 
 @dataclass(frozen=True, kw_only=True)

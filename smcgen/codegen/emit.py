@@ -44,7 +44,8 @@ CASADI_VERSION: str = ca.__version__  # type: ignore[attr-defined]
 SYMPY_VERSION: str = sp.__version__
 
 #: The integer constants whose ``#if`` branches are resolved at emission (ctext.resolve_flags).
-EMISSION_FLAGS = ("USE_OBS", "USE_PRED", "REANCHOR", "USE_INT", "USE_OUT", "ANTI_WINDUP")
+EMISSION_FLAGS = ("USE_OBS", "USE_PRED", "REANCHOR", "USE_INT", "USE_OUT", "ANTI_WINDUP",
+                  "USE_FILT")
 
 
 def _canonical(obj):

@@ -64,6 +64,8 @@ class NonlinearReferenceBase:
     ubuf: list[float]
     head: int
     r: float
+    yf: list[float]
+    yf_ready: bool
 
     def __init__(self, law: ControllerLaw):
         self.law = law
@@ -112,6 +114,12 @@ class NonlinearReferenceBase:
             if not math.isfinite(v) or v < self.ylo[j] or v > self.yhi[j]:
                 valid = False
             x[idx] = v
+        if valid and self.i.get("USE_FILT"):
+            a = self.c["FILT_A"]
+            for j, idx in enumerate(self.meas):
+                self.yf[j] = self.yf[j] + a * (x[idx] - self.yf[j]) if self.yf_ready else x[idx]
+                x[idx] = self.yf[j]
+            self.yf_ready = True
         return x, valid
 
     def _predict(self, x: list) -> list:
@@ -157,6 +165,8 @@ class ReferenceController(NonlinearReferenceBase):
         self.delta = 0.0
         self.r = 0.0
         self.sigma = 0.0
+        self.yf = [0.0] * self.i["NY"]
+        self.yf_ready = False
         self.xo = list(self.law.arrays["XO0"])
         self.status = 0
 

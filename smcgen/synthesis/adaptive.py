@@ -55,6 +55,8 @@ __all__ = ["synthesize_adaptive", "sliding_coefficients", "A_GUARD_FRACTION",
            "predictor_observer", "resolve_settings", "E", "surface", "Surface", "assemble",
            "setpoint_window"]
 
+#: With sensor_noise declared, the measurements are filtered with time constant this / λ.
+FILTER_FRACTION = 0.1
 #: |a(x̂)| below this fraction of |a(0)| triggers the division guard.
 A_GUARD_FRACTION = 1e-3
 #: The predictor's RK4 sub-step keeps |λ_max| h below this.
@@ -384,6 +386,16 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
                         "b_min (3.16)-(3.17) do not bound it, so the sliding law does not "
                         "reject it; only the integral action removes its offset")
 
+    filt = settings.measurement_filter
+    tau_f = None
+    if filt is AUTO or filt == AUTO:
+        if noise:
+            tau_f = FILTER_FRACTION / lam
+            rules["measurement_filter"] = (f"time_constant = {FILTER_FRACTION:g}/λ = "
+                                           f"{tau_f:.4g}: sensor_noise is declared")
+    elif filt is not None and filt is not False:
+        tau_f = float(filt["time_constant"])
+    filt_a = 1.0 - math.exp(-ts / tau_f) if tau_f else 1.0
     po = predictor_observer(an, settings, ts, sf.predictor)
     use_pred, steps, observer, meas_idx = po.use_pred, po.steps, po.observer, po.meas_idx
     lo, hi = model.input_limits
@@ -403,6 +415,9 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
               *([StateField("sigma", 1, "integral of the measured output error y - r, "
                             f"output unit x {model.time_unit}")] if use_int else []),
               *extra_fields,
+              *([StateField("yf", len(po.meas_idx), "filtered measurements, deviation units"),
+                 StateField("yf_ready", 1, "1 once the filter has its first measurement")]
+                if tau_f else []),
               *po.obs_fields]
     measured_names = po.measured_names
     rlo, rhi = setpoint_window(an, output)
@@ -417,6 +432,7 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
                       if sf.anti_windup else "none"} if use_int else None),
         "observer": observer, "input_limits": [lo, hi], "a_guard": a_guard,
         "rk4_substeps": substeps, "title": model.title, "time_unit": model.time_unit,
+        "measurement_filter": ({"time_constant": tau_f} if tau_f else None),
         "derived": rules, "assumption_warnings": warnings,
         **(extra_settings or {}),
     }
@@ -429,12 +445,13 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
                           "LAMBDA_S": float(lambda_s), "LEAK": leakage, "DEADZONE": dead_zone,
                           "KAPPA": kappa, "C1": float(c[0]), "CI": sf.c0,
                           "YOP": float(ss.output_op), "RLO": rlo, "RHI": rhi,
-                          "EHOLD": 0.0, **(extra_constants or {})}),
+                          "EHOLD": 0.0, "FILT_A": filt_a, **(extra_constants or {})}),
         int_constants=freeze({"NX": len(x), "NY": len(meas_idx), "NU": 1, "NBUF": po.nbuf,
                               "DELAY_STEPS": steps, "USE_PRED": int(use_pred),
                               "USE_OBS": int(observer is not None),
                               "REANCHOR": int(po.reanchor), "USE_INT": int(use_int),
                               "USE_OUT": int("out" in functions),
+                              "USE_FILT": int(bool(tau_f)),
                               "ANTI_WINDUP": int(use_int and sf.anti_windup)}),
         arrays=freeze(po.arrays),
         state_fields=tuple(fields), measured=tuple(measured_names), states=tuple(ss.states),

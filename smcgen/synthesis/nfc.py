@@ -220,7 +220,7 @@ def synthesize_nfc(an: Analysis, overrides: Mapping | None = None) -> Controller
             "C1": float(c[0]), "YOP": float(ss.output_op), "RLO": rlo, "RHI": rhi}),
         int_constants=freeze({"NX": len(x), "NY": len(po.meas_idx), "NU": 1, "NBUF": po.nbuf,
                               "DELAY_STEPS": po.steps, "USE_PRED": int(po.use_pred),
-                              "REANCHOR": int(po.reanchor), "USE_OUT": 0,
+                              "REANCHOR": int(po.reanchor), "USE_OUT": 0, "USE_FILT": 0,
                               "USE_OBS": int(po.observer is not None), "NT": n, "NR": nr,
                               "MQ": q, "MI": m1, "MH": m2, "MODE": MODES[mode]}),
         arrays=freeze({**po.arrays, "W0": tuple(table_5_1_weights(n)),

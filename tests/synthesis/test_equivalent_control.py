@@ -20,7 +20,8 @@ from smcgen.runtime.reference import make_reference
 
 
 def test_sliding_variable_follows_the_reaching_law():
-    law = synthesize(load_model(MODELS / "tanks_rd3.yaml"))
+    # on exact measurements (the model's default filter, for its sensor_noise, is off here)
+    law = synthesize(load_model(MODELS / "tanks_rd3.yaml"), {"measurement_filter": None})
     c, (c1, c2, c3) = law.constants, law.settings["sliding"]["c"]
     assert c3 == 1.0 and law.int_constants["USE_PRED"] == 0
     plant = Tanks()

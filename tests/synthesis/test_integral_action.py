@@ -33,11 +33,17 @@ def model(name: str):
     return load_model(MODELS / f"{name}.yaml")
 
 
+#: These tests look at the integral action itself on exact measurements: the models'
+#: default measurement filter (they declare sensor_noise) would add its lag to every
+#: sample-by-sample claim, so it is off here (it is tested in the closed loops).
+NO_FILTER = {"measurement_filter": None}
+
+
 @functools.cache
 def law_of(name: str, integral: str = "default"):
-    over = {"default": None, "off": {"integral": None},
+    over = {"default": {}, "off": {"integral": None},
             "none": {"integral": {"anti_windup": "none"}}}[integral]
-    return synthesize(model(name), over)
+    return synthesize(model(name), {**over, **NO_FILTER})
 
 
 def _offset_run(name: str, scenario: str, integral: str) -> np.ndarray:
@@ -80,7 +86,8 @@ def test_the_resolved_settings_reproduce_the_law():
     st = law.settings
     again = synthesize(model("tanks_rd3"), {
         "sliding": {"c": list(st["sliding"]["c"])}, "integral": dict(st["integral"]),
-        "beta": st["beta"], "gain": dict(st["gain"]), "bounds": dict(st["bounds"])})
+        "beta": st["beta"], "gain": dict(st["gain"]), "bounds": dict(st["bounds"]),
+        **NO_FILTER})
     assert dict(again.constants) == dict(law.constants)
 
 
@@ -108,8 +115,8 @@ def _negated_input_cstr():
 @functools.cache
 def cstr_law(variant: str, anti_windup: str):
     m = model("cstr_unstable") if variant == "Tc" else _negated_input_cstr()
-    law = synthesize(m, None if anti_windup == "conditional"
-                     else {"integral": {"anti_windup": anti_windup}})
+    law = synthesize(m, NO_FILTER if anti_windup == "conditional"
+                     else {"integral": {"anti_windup": anti_windup}, **NO_FILTER})
     assert law.constants["ASIGN"] == (1.0 if variant == "Tc" else -1.0)
     return law
 
@@ -208,7 +215,7 @@ def test_the_outer_loop_of_nmp_smc_does_not_wind_up():
     rate is clipped at 0.15 1/h (measured: after 99 samples); from then on σ_o is frozen
     (integrating would deepen it), and when the error reverses the command leaves the limit
     at once."""
-    law = synthesize(model("chemostat_nmp"))
+    law = synthesize(model("chemostat_nmp"), NO_FILTER)
     ref = make_reference(law)
     xop = Chemostat().x_op
     y = [xop[0] - 0.4, xop[1]]

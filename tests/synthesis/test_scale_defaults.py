@@ -197,7 +197,7 @@ def law_rescaled(name: str):
 RATE_POWERS = {"K0": 1, "KAPPA": 1, "LEAK": 1, "CI": 1, "GAMMA": 2, "FMAX": 1, "KMAX": 1,
                "TS": -1, "BETA": 0, "DEADZONE": 0, "BMIN": 0, "C1": 0, "YOP": 0, "RLO": 0,
                "RHI": 0, "ASIGN": 0, "KMIN": 1, "LAMBDA_S": 1,   # the last two are 0 here
-               "EHOLD": 0}
+               "EHOLD": 0, "FILT_A": 0}
 #: the input's constants: a temperature (CSTR), a rate (chemostat's dilution rate)
 INPUT_KEYS = ("ULO", "UHI", "UOP")
 
