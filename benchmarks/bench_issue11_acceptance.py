@@ -21,7 +21,8 @@ the comparison plots (PNG) into ``--out`` (default ``build/issue11``):
    (scenario override ``controller: {predictor: {form: ...}}``);
 3b. the cost of the two predictor forms in C: the compiled step of cstr_unstable timed
    side by side (ctypes; the re-anchored one integrates θ/T_s = 10 RK4 steps per sample).
-4. seom_smc against nmp_smc on chemostat_nmp (``nominal_seom`` / ``nominal``) and on the
+4. seom_smc against nmp_smc on chemostat_nmp under μ_max −10 % (``growth_rate_error_seom`` /
+   ``growth_rate_error``) and on the
    ch. 4 Van de Vusse reactor under the Fig 4.6 disturbances for 10 h (|e| < 1e-3 at the
    end, no singular time, F = F/V·V >= 0, i.e. the absolute dilution rate um >= 0).
 
@@ -172,7 +173,7 @@ def scenarios_of(name: str, build: Path) -> list:
             r["pass"] = False
         else:
             lrt = r["met"]["left_region_time"]
-            # the thesis's scheme run for comparison (nominal_seom) is judged in part 4
+            # the thesis's scheme run for comparison (growth_rate_error_seom): part 4
             r["comparison"] = st != m.controller["scheme"]
             r["pass"] = bool(r["end"]["rms_tail"] <= tol and lrt == 0)
         out.append(r)
@@ -351,8 +352,8 @@ def ch4_models(out: Path) -> dict:
 
 def nmp_runs(out: Path, build: Path) -> dict:
     chem = load_model(MODELS / "chemostat_nmp.yaml")
-    res = {"chemostat_nmp": {"seom_smc": run(chem, "nominal_seom", build),
-                             "nmp_smc": run(chem, "nominal", build)}}
+    res = {"chemostat_nmp": {"seom_smc": run(chem, "growth_rate_error_seom", build),
+                             "nmp_smc": run(chem, "growth_rate_error", build)}}
     res["ch4_vdv_nonisothermal"] = {label: run(load_model(p), "fig46_10h", build)
                                     for label, p in ch4_models(out).items()}
     return res
@@ -366,7 +367,10 @@ def nmp_judgement(model: str, r: dict) -> dict:
     seom = r["settings"].get("seom") or {}
     t_star = seom.get("singular_time") if seom.get("lambda_s", 0) else None
     horizon = float(r["res"].t[-1])
-    singular = t_star is not None and t_star <= horizon
+    t_hold = seom.get("hold_time")
+    # reached only if the blend is not held before it (seom.hold, status bit 8)
+    singular = (t_star is not None and t_star <= horizon
+                and (t_hold is None or t_hold >= t_star))
     tol = CH4_END_ERROR if model.startswith("ch4") else TOLERANCE[model][0]
     ok = (end < tol and not singular and r["u_abs_min"] >= 0
           and r["met"]["left_region_time"] == 0)
@@ -563,7 +567,7 @@ def main() -> None:
     print(table(nmp_rows(nr), ("model", "controller", "|e(T)|", "tolerance", "singular t*",
                                "min input (abs.)", "left_region", "status", "verdict")))
     plot_pairs(out / "chemostat_seom_vs_nmp.png",
-               "chemostat_nmp: seom_smc (nominal_seom) vs nmp_smc (nominal), X(0) = X_op − 0.3",
+               "chemostat_nmp, μ_max −10 %: seom_smc vs nmp_smc, X(0) = X_op − 0.3",
                "chemostat_nmp",
                [("nominal start", [("nmp_smc", nr["chemostat_nmp"]["nmp_smc"]),
                                    ("seom_smc", nr["chemostat_nmp"]["seom_smc"])])])

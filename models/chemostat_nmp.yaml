@@ -69,12 +69,14 @@ scenarios:
     title: start 0.3 g/L below the steady biomass
     horizon: 40
     initial: {X: X_op - 0.3}
-  nominal_seom:
-    # the thesis's scheme on the same process: after the singular time t* = ln 2/lambda_s
-    # = 2.31 h its output y_s is the non-minimum-phase X itself (docs/method.md)
-    title: the same start with seom_smc (thesis ch. 4)
+  growth_rate_error_seom:
+    # the thesis's scheme under the same physical change: its blend is held at 1.99 h, before
+    # the singular time t* = ln 2/lambda_s = 2.31 h, and the held y_s keeps the offset that the
+    # model error puts on Psi (docs/method.md); nmp_smc's outer loop removes it
+    title: mu_max -10 % with seom_smc (thesis ch. 4)
     horizon: 40
     initial: {X: X_op - 0.3}
+    plant: {e_mu: -0.1}
     # the mirrored zero makes its a(x) change sign over this region (b_min: auto refuses),
     # so its bounds are given: the comparison runs the thesis law as printed
     controller: {scheme: seom_smc, bounds: {f_max: 0.3, b_min: 1.0}, seom: {lambda_s: 0.3}}

@@ -32,7 +32,8 @@ import bench_issue11_acceptance as bench  # noqa: E402
 from smcgen.pipeline import load_model  # noqa: E402
 
 SCENARIOS = [(m, s) for m in bench.NEW_MODELS
-             for s in load_model(bench.MODELS / f"{m}.yaml").scenarios if s != "nominal_seom"]
+             for s in load_model(bench.MODELS / f"{m}.yaml").scenarios
+             if s != "growth_rate_error_seom"]      # the comparison run: part 4
 
 #: (model, scenario) -> reason, for the criteria that fail (numbers of 2026-12-15).
 SCENARIO_FAILS: dict = {}     # the noise scenarios are judged against the sensor's σ
@@ -118,7 +119,9 @@ def test_chemostat_nmp_smc_settles_where_seom_smc_does_not(nmp_runs):
     runs = nmp_runs["chemostat_nmp"]
     assert bench.nmp_judgement("chemostat_nmp", runs["nmp_smc"])["pass"]
     seom = bench.nmp_judgement("chemostat_nmp", runs["seom_smc"])
-    assert not seom["pass"] and seom["singular"] is not None      # t* = ln 2/λ_s = 2.31 h
+    # under μ_max −10 %: the held blend (1.99 h, before t* = 2.31 h) avoids the singular
+    # time but keeps the offset the model error puts on Ψ; nmp_smc's outer loop removes it
+    assert not seom["pass"] and seom["singular"] is None and seom["end"] > 0.05
 
 
 @pytest.mark.slow
@@ -131,10 +134,11 @@ def test_ch4_fig46_nmp_smc_10h(nmp_runs):
 
 
 @pytest.mark.slow
-def test_ch4_fig46_seom_smc_reaches_its_singular_time_in_10h(nmp_runs):
+def test_ch4_fig46_seom_smc_holds_its_blend_and_keeps_an_offset_in_10h(nmp_runs):
     r = nmp_runs["ch4_vdv_nonisothermal"]["seom_smc (thesis settings)"]
     j = bench.nmp_judgement("ch4_vdv_nonisothermal", r)
-    assert not j["pass"] and j["singular"] is not None
+    assert not j["pass"] and j["singular"] is None and j["end"] > 1e-3
+    assert r["met"]["status_flags"] & 8                    # the blend was held
 
 
 # -- smoke (not slow): one scenario per new model, < 10 s each --------------------------------

@@ -70,10 +70,10 @@ def test_setpoints_inside_the_region_are_accepted_outside_refused(engines):
 
 
 def test_seom_smc_checks_its_setpoints_against_the_output_region():
-    """The thesis scheme on the chemostat (its nominal_seom scenario's settings): the same
+    """The thesis scheme on the chemostat (its growth_rate_error_seom scenario's settings): the same
     range, the declared setpoint_range of X."""
     model = load_model(MODELS / "chemostat_nmp.yaml")
-    law = synthesize(model, dict(model.scenarios["nominal_seom"]["controller"]))
+    law = synthesize(model, dict(model.scenarios["growth_rate_error_seom"]["controller"]))
     assert law.scheme == "seom_smc"
     ref = make_reference(law)
     lo, hi = model.setpoint_range
