@@ -115,7 +115,7 @@ def _newton(F, J, z0: np.ndarray, r: float) -> np.ndarray | None:
     return z if np.all(np.isfinite(fz)) and float(np.linalg.norm(fz)) < 1e-9 else None
 
 
-def _zeros(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> tuple:
+def transmission_zeros(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> tuple:
     """Zeros of C (sI − A)⁻¹ B: the finite generalized eigenvalues of the Rosenbrock pencil
     ([[A, B], [C, 0]], [[I, 0], [0, 0]]) (Emami-Naeini & Van Dooren, Automatica 18 (1982)
     415-430), C normalised; robust where the difference of two characteristic
@@ -185,7 +185,7 @@ def setpoint_sweep(model, f, g, h, x) -> SetpointSweep | None:
         if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B)) and np.all(np.isfinite(C))):
             points.append(SetpointPoint(t, False, None, None, (), None, None, None))
             continue
-        zs = _zeros(A, B, C)
+        zs = transmission_zeros(A, B, C)
         xs = {s: op[i] + float(zv[i]) for i, s in enumerate(states)}
         in_region = all(model.region[s][0] <= xs[s] <= model.region[s][1]
                         for s in states if s in model.region)

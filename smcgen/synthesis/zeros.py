@@ -30,6 +30,7 @@ import sympy as sp
 from smcgen.analysis import nominal_dynamics, process_psi
 from smcgen.analysis.linear import polynomial_roots
 from smcgen.analysis.seom import PsiAnalysis
+from smcgen.analysis.setpoints import transmission_zeros
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis
 from smcgen.symbolic import numeric_function
@@ -193,24 +194,19 @@ class Redesign:
 
 
 def _numerator_roots(A: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Zeros of c (sI − A)^{-1} b via det(sI − A + b c) − det(sI − A) (numerically).
+    """Zeros of c (sI − A)^{-1} b at one uncertain-parameter sample, sorted.
 
-    The zeros do not depend on the scale of c, which is normalised first: an output like
-    T**50 has a gradient of 1e129, whose eigenvalue products overflow a double."""
+    The Rosenbrock-pencil zeros of :func:`smcgen.analysis.setpoints.transmission_zeros` (the
+    setpoint sweep's, c normalised there: an output like T**50 has a gradient of 1e129);
+    a linearization that is not finite is a clear error naming the ranges to narrow."""
     scale = float(np.max(np.abs(c))) if len(c) else 0.0
     if not (np.all(np.isfinite(A)) and np.all(np.isfinite(b)) and math.isfinite(scale)):
         raise SynthesisError("the ε-redesign (Fig. 4.2) met a linearization that is not "
                              "finite at an uncertain-parameter sample; narrow the `uncertain` "
                              "ranges or rescale the output")
-    if scale > 0:
-        c = c / scale
-    with np.errstate(all="ignore"):
-        num = np.poly(A - np.outer(b, c)) - np.poly(A)
-    if not np.all(np.isfinite(num)):
-        raise SynthesisError("the ε-redesign (Fig. 4.2): the zero polynomial of h_e overflows "
-                             "a double at an uncertain-parameter sample (an `uncertain` range "
-                             "far beyond the process's scale); narrow the ranges")
-    return polynomial_roots(num[1:] if len(num) > 1 else num)
+    gain = float(np.max(np.abs(b))) if len(b) else 0.0
+    b = b / gain if gain > 0 else b   # the zeros depend on neither scale
+    return np.sort_complex(np.array(transmission_zeros(A, b, c), dtype=complex))
 
 
 def redesign_epsilon(f, g, df, dg, x, psi: PsiAnalysis, C_row, P, z0, at_op,

@@ -1,5 +1,7 @@
 # fuzz-found (slow run): an uncertain input gain e_g up to 1e300; the epsilon-redesign's
-# numerator polynomial overflowed at that corner and numpy raised LinAlgError
+# numerator polynomial overflowed at that corner and numpy raised LinAlgError. The zeros of
+# c (sI - A)^-1 b depend on the scale of neither b nor c: both are normalised and the zeros
+# come from the Rosenbrock pencil, so that corner's zeros are those of the direction of b
 smcgen: 1
 name: ch4_vdv_nonisothermal
 title: Nonisothermal Van de Vusse reactor (thesis ch. 4)
