@@ -36,6 +36,7 @@ _LAZY = {
     "synthesize": "smcgen.pipeline", "generate": "smcgen.pipeline",
     "compile": "smcgen.pipeline",
     "load_model_text": "smcgen.model", "load_step_response": "smcgen.model",
+    "model_from_control": "smcgen.model",
     "ProcessModel": "smcgen.ir", "Analysis": "smcgen.ir", "ProcessKind": "smcgen.ir",
     "ControllerLaw": "smcgen.ir",
     "CompiledController": "smcgen.runtime.loader", "StaleLibraryError": "smcgen.runtime.loader",

@@ -167,6 +167,55 @@ class Linearization:
     poles: tuple
     zeros: tuple
     zero_polynomial: tuple  # P̃(s) = C Adj(sI − A) B, highest power first (length n)
+    states: tuple = ()      # state names, for the python-control labels
+    input: str = "u"
+    output: str = "y"
+    delay: float = 0.0      # the model's input delay θ (time_unit)
+
+    def to_control(self):
+        """The linearization as a ``control.StateSpace`` with state, input and output names.
+
+        Deviation variables at the operating point (A, B, C, D = 0); the input delay is not
+        part of it (see :meth:`to_control_tf`). Needs python-control (``smcgen[control]``).
+        """
+        import numpy as np
+        ct = _python_control()
+        n = len(self.A)
+        states = list(self.states) or [f"x{i + 1}" for i in range(n)]
+        return ct.ss(np.asarray(self.A, float), np.asarray(self.B, float).reshape(n, 1),
+                     np.asarray(self.C, float).reshape(1, n), np.zeros((1, 1)),
+                     states=states, inputs=[self.input], outputs=[self.output])
+
+    def to_control_tf(self, delay: str | None = None, pade_order: int = 3):
+        """The transfer function C (sI − A)⁻¹ B = P̃(s)/det(sI − A) (4.8) as a
+        ``control.TransferFunction``.
+
+        ``delay`` None leaves the input delay θ out; ``"pade"`` multiplies by the
+        ``pade_order`` Padé approximant of e^{−θs} (python-control 0.10 has no exact
+        delay element). Needs python-control (``smcgen[control]``).
+        """
+        if delay not in (None, "pade"):
+            raise ValueError(f"delay must be None or 'pade', not {delay!r}")
+        import numpy as np
+        ct = _python_control()
+        # P̃(s)/det(sI − A), (4.8): the analysis's own numerator, not a state-space conversion
+        num = np.trim_zeros(np.asarray(self.zero_polynomial, float), "f")
+        tf = ct.tf(num, np.poly(np.asarray(self.A, float)), inputs=[self.input],
+                   outputs=[self.output])
+        if delay is None or self.delay == 0:
+            return tf
+        num, den = ct.pade(self.delay, pade_order)
+        delayed = ct.series(ct.tf(num, den), tf)
+        return ct.tf(delayed.num, delayed.den, inputs=[self.input], outputs=[self.output])
+
+
+def _python_control():
+    try:
+        import control
+    except ImportError:
+        raise ImportError("python-control is not installed: `pip install smcgen[control]`")\
+            from None
+    return control
 
 
 @dataclass(frozen=True)

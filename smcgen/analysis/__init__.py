@@ -42,6 +42,16 @@ from smcgen.ir import Analysis, Linearization, ProcessKind, ProcessModel, freeze
 __all__ = ["analyze_model", "process_psi", "nominal_dynamics"]
 
 
+
+def _output_name(model) -> str:
+    """The output's label: the state it is, else ``y`` (an output formula has no name)."""
+    ss = model.state_space
+    h = ss.h
+    for name, xs in zip(ss.states, ss.x):
+        if h == xs:
+            return name
+    return "y"
+
 def _controller_section(model: ProcessModel, notes: list) -> dict | None:
     if model.controller is None:
         return None
@@ -144,7 +154,8 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
     zeros = tuple(polynomial_roots(P))
     mp = is_hurwitz(zeros)
     lin = Linearization(An, np.array(B.tolist(), float).ravel(),
-                        np.array(C.tolist(), float).ravel(), poles, zeros, tuple(P))
+                        np.array(C.tolist(), float).ravel(), poles, zeros, tuple(P),
+                        tuple(ss.states), ss.input, _output_name(model), float(model.delay))
 
     nf = None
     if rd.vanishing_at_op:
