@@ -144,10 +144,12 @@ def plant_for_scenario(model: ProcessModel, scenario, measured=None) -> PlantFun
         return PlantFunctions(tuple(ss.states), (), op, float(ss.operating_point[ss.input]),
                               rhs, out, delay, tuple(dist), x0, shift,
                               measure=lambda xv: np.array([y_op + out(xv)]), output_op=y_op)
+    # output_op: a setpoint is sent to the controller in absolute units (y_op + r) whatever
+    # the controller measures
     return PlantFunctions(tuple(ss.states), tuple(list(ss.states).index(m) for m in
                                                   measured), op,
                           float(ss.operating_point[ss.input]), rhs,
-                          out, delay, tuple(dist), x0, shift)
+                          out, delay, tuple(dist), x0, shift, output_op=float(ss.output_op))
 
 
 @dataclass(frozen=True)
