@@ -54,6 +54,7 @@ uncertainty:
 
 input_limits: [-0.05, 0.05]  # 1/h: D in [0.05, 0.15], well below washout (mu(Sf) = 0.571 1/h)
 measured: [X, S]             # X by optical density / biomass probe, S by an online analyser
+units: {X: g/L, S: g/L, D: 1/h}   # for the FMU and reports
 sensor_noise: {X: 0.01, S: 0.005}   # g/L, the probes' standard deviations (the design uses them)
 setpoint_range: [4.1, 4.45]         # g/L of biomass (below the highest steady biomass 4.549)
 region:                      # the operating window; L_g h_e keeps its sign in it (docs/models.md)

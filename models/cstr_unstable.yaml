@@ -61,6 +61,7 @@ uncertainty:
 delay: 0.1                   # min: jacket/coolant-loop transport lag and sensor lag
 input_limits: [-30, 30]      # K: T_c in [270, 330] K, a chilled-glycol jacket (docs/models.md)
 measured: [CA, T]            # T by a thermocouple, C_A by an online analyser
+units: {CA: mol/L, T: K, Tc: K}   # for the FMU and reports
 sensor_noise: {CA: 0.002, T: 0.2}   # mol/L, K: the sensors' standard deviations
 setpoint_range: [345.0, 355.0]      # K: the reactor temperatures operators may ask for
 region:                      # between the lower (324.5 K) and upper (369.7 K) steady states

@@ -60,6 +60,7 @@ uncertainty:
 
 input_limits: [-8, 8]       # cm^3/s: pump flow in [0, 16] cm^3/s
 measured: [h1, h2, h3]      # a level sensor on every tank
+units: {h1: cm, h2: cm, h3: cm, q: cm^3/s}   # for the FMU and reports
 sensor_noise: 0.1            # cm, each level sensor's standard deviation
 setpoint_range: [5.0, 8.0]          # cm of level in tank 3
 region:                     # levels well inside the 20 cm tanks (and > 0: the square roots)

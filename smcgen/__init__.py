@@ -34,7 +34,7 @@ from smcgen.version import __version__
 _LAZY = {
     "load_model": "smcgen.pipeline", "analyze": "smcgen.pipeline",
     "synthesize": "smcgen.pipeline", "generate": "smcgen.pipeline",
-    "compile": "smcgen.pipeline",
+    "compile": "smcgen.pipeline", "export_fmu": "smcgen.pipeline",
     "load_model_text": "smcgen.model", "load_step_response": "smcgen.model",
     "model_from_control": "smcgen.model",
     "ProcessModel": "smcgen.ir", "Analysis": "smcgen.ir", "ProcessKind": "smcgen.ir",

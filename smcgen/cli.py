@@ -36,6 +36,11 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("-o", "--out", help="output folder (default: build/NAME)")
     c.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show tracebacks on errors")
+    f = sub.add_parser("fmu", help="export the controller as an FMI 2.0 co-simulation FMU")
+    f.add_argument("model", help="model file with a controller section")
+    f.add_argument("-o", "--out", help="output folder (default: build/NAME)")
+    f.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show tracebacks on errors")
     s = sub.add_parser("simulate", help="closed-loop scenarios: plots, metrics, report")
     s.add_argument("model", help="model file with controller and scenarios")
     s.add_argument("--scenario", help="run only this scenario")
@@ -300,6 +305,16 @@ def _compile(args) -> int:
     return 0
 
 
+def _fmu(args) -> int:
+    from pathlib import Path
+
+    from smcgen.pipeline import export_fmu, model_name
+    name = model_name(Path(args.model)) or "model"
+    out = _folder(args.out, Path("build") / name)
+    print(f"wrote {export_fmu(args.model, out)}")
+    return 0
+
+
 def _simulate(args) -> int:
     from pathlib import Path
 
@@ -355,7 +370,7 @@ def main(argv=None) -> int:
 def _run(args) -> int:
     """Run the command; map its failures to one line on stderr and an exit status."""
     try:
-        return {"analyze": _analyze, "compile": _compile, "simulate": _simulate,
+        return {"analyze": _analyze, "compile": _compile, "fmu": _fmu, "simulate": _simulate,
                 "regenerate": _regenerate, "identify": _identify,
                 "montecarlo": _montecarlo}[args.command](args)
     except BrokenPipeError:

@@ -142,6 +142,8 @@ class ProcessModel:
     sensor_noise: Mapping = field(default_factory=lambda: MappingProxyType({}))
     #: (low, high) of the setpoints a user may ask for, absolute output units, or None
     setpoint_range: tuple | None = None
+    #: state / input name (``y``/``u`` for a transfer-function model) -> engineering unit
+    units: Mapping = field(default_factory=lambda: MappingProxyType({}))
 
     def nominal_values(self) -> dict:
         """Parameter symbol -> nominal exact value, uncertain ones included."""

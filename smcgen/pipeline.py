@@ -18,7 +18,7 @@ from smcgen.errors import AnalysisError, CodegenError, SynthesisError
 from smcgen.version import __version__
 
 __all__ = ["load_model", "analyze", "design", "analysis_json", "analysis_text", "synthesize",
-           "generate", "compile", "model_hash", "model_hash_of_file", "model_name",
+           "generate", "compile", "export_fmu", "model_hash", "model_hash_of_file", "model_name",
            "regenerate"]
 
 _VERSIONS = {"casadi": "3.8.2", "sympy": "1.14.0"}   # pinned in pyproject.toml
@@ -300,6 +300,54 @@ def compile(model, out_dir, overrides=None, compiler=None):
         if hit is not None:
             return load(hit)
         return load(build(gen, out, compiler))
+
+
+def export_fmu(model, out_dir, overrides=None, compiler=None) -> Path:
+    """Model -> ``out_dir/NAME.fmu``, an FMI 2.0 co-simulation FMU of its controller.
+
+    Synthesizes and emits the controller as :func:`compile` does, adds the FMI wrapper and
+    model description (:mod:`smcgen.codegen.fmi`) and compiles and zips them
+    (:mod:`smcgen.runtime.fmu`); docs/fmu.md describes the interface.
+
+    Parameters
+    ----------
+    model : ProcessModel or str or pathlib.Path
+        A loaded model or the path of a model file with a ``controller:`` section.
+    out_dir : str or pathlib.Path
+        The folder that receives ``NAME.fmu``.
+    overrides : dict, optional
+        Controller settings merged into the model's section.
+    compiler : str, optional
+        The C compiler to run.
+
+    Returns
+    -------
+    pathlib.Path
+        The FMU file.
+
+    Examples
+    --------
+    >>> import tempfile, zipfile, smcgen
+    >>> fmu = smcgen.export_fmu("models/ch3_cstr.yaml", tempfile.mkdtemp())
+    >>> fmu.name, sorted(zipfile.ZipFile(fmu).namelist())[:2]
+    ('ch3_cstr.fmu', ['binaries/linux64/ch3_cstr.so', 'modelDescription.xml'])
+    """
+    from smcgen.codegen.fmi import FmuInterface, emit_fmu_files
+    from smcgen.runtime.fmu import build_fmu
+    if isinstance(model, (str, Path)):
+        model = load_model(model)
+    gen = generate(synthesize(model, overrides))
+    units = dict(model.units)
+    ss = model.state_space
+    if ss is not None:
+        output = next((n for n, xs in zip(ss.states, ss.x) if ss.h == xs), "y")
+        output_op = float(ss.output_op)
+        output_unit = units.get(output)
+    else:
+        output, output_op, output_unit = "y", 0.0, units.get("y")
+    iface = FmuInterface(units=units, output=output, output_op=output_op,
+                         output_unit=output_unit, description=model.title)
+    return build_fmu(gen, emit_fmu_files(gen, iface), out_dir, compiler)
 
 
 def regenerate(models_dir="models", generated_dir="generated", check=False) -> list:

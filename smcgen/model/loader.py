@@ -413,6 +413,7 @@ def _load(doc: Document, digest: str) -> ProcessModel:
         design = parse_transfer_function(ctx, ("design_model", "transfer_function"), params)
     check_references(ctx, data, states, params, uncertain)
     sensor_noise = _sensor_noise(ctx, data, states, measured)
+    units = _units(ctx, data, states, ss)
     check_baselines(ctx, data)
     scenarios = resolve_scenarios(ctx, data, const_names)
     controller = data.get("controller")
@@ -432,7 +433,7 @@ def _load(doc: Document, digest: str) -> ProcessModel:
         measured=measured, region=freeze(region), controller=freeze(controller),
         scenarios=freeze(scenarios), identify=data.get("identify"),
         design_model=design, sensor_noise=freeze(sensor_noise),
-        setpoint_range=setpoint_range,
+        setpoint_range=setpoint_range, units=freeze(units),
         lines=freeze(lines), digest=digest, baselines=freeze(data.get("baselines") or {}))
 
 
@@ -456,6 +457,22 @@ def load_model_text(data: bytes | str, file: str = "<string>") -> ProcessModel:
     """
     raw = data.encode("utf-8") if isinstance(data, str) else data
     return _load(read_yaml(raw, file), hashlib.sha256(raw).hexdigest())
+
+
+def _units(ctx, data: dict, states: list, ss) -> dict:
+    """``units``: state or input name -> unit text; ``y``/``u`` name every output/input of a
+    transfer-function model."""
+    names = (states + [ss.input]) if ss is not None else ["y", "u"]
+    out = {}
+    for k, v in (data.get("units") or {}).items():
+        if k not in names:
+            raise ctx.error(("units", k), f"'{k}' is not "
+                            + ("a state or the input" if ss is not None else
+                               "y or u (a transfer-function model names its outputs y and "
+                               "its inputs u)") + f"; units name one of {', '.join(names)}",
+                            at_key=True)
+        out[k] = v.strip()
+    return out
 
 
 def _sensor_noise(ctx, data: dict, states: list, measured) -> dict:

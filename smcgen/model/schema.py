@@ -141,6 +141,9 @@ MODEL_SCHEMA = {
         # the setpoints a user may ask for (absolute output units): the analysis checks the
         # equilibria and zero dynamics over it, the C accepts setpoints inside it
         "setpoint_range": _pair,
+        # engineering units of states and input, for the FMU's modelDescription.xml and
+        # reports (docs/model-format.md §1, units); free one-line text
+        "units": _map(_line | {"maxLength": 32, "minLength": 1}),
         "equilibrium_tolerance": _pos,
         "transfer_function": TRANSFER_FUNCTION,
         "transfer_matrix": {"type": "array", "minItems": 1,

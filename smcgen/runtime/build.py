@@ -28,7 +28,7 @@ from smcgen.errors import BuildError
 from smcgen.ir import GeneratedCode
 
 __all__ = ["BuiltLibrary", "build", "build_runner", "CFLAGS", "find_compiler", "write_sources",
-           "cached_build", "build_lock", "file_sha256"]
+           "cached_build", "build_lock", "file_sha256", "compile_shared", "atomic_write"]
 
 #: Strict flags for the whole translation unit (docs/c-contract.md, Build).
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")
@@ -204,3 +204,15 @@ def build_runner(built: BuiltLibrary, files: dict, model_hash: str,
                                  [out / f"{name}.c", out / f"{name}_sim.c"], lib)
         _atomic_write(stamp, f"{model_hash} {digest}\n".encode())
         return lib
+
+
+def compile_shared(cc: str, sources: list, lib: Path) -> str:
+    """Compile ``sources`` into the shared library ``lib`` with smcgen's flags (see the
+    module), atomically; returns the library's SHA-256. For other packagings of the
+    generated sources (:mod:`smcgen.runtime.fmu`)."""
+    return _compile_shared(cc, sources, lib)
+
+
+def atomic_write(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file and a rename (see the module)."""
+    _atomic_write(path, data)
