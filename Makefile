@@ -1,5 +1,5 @@
 # Convenience targets; each runs commands of the README.
-.PHONY: install test test-all lint reproduce reproduce-issue11 regenerate bench
+.PHONY: install test test-all lint docs reproduce reproduce-issue11 regenerate bench
 
 install:
 	python3 -m venv .venv && .venv/bin/pip install -q -e ".[test]"
@@ -12,6 +12,13 @@ lint: install
 	.venv/bin/ruff check smcgen tests benchmarks
 	.venv/bin/mypy
 	.venv/bin/smcgen regenerate --check
+
+# the documentation site in site/ (open site/index.html): user guide from docs/*.md, API
+# reference from the docstrings, the tutorial executed; warnings (a broken link or anchor,
+# a cell that raises) are errors
+docs: install
+	.venv/bin/pip install -q -e ".[docs]"
+	NO_MKDOCS_2_WARNING=1 .venv/bin/mkdocs build --strict
 
 # also the tests marked `slow`
 test-all: install
