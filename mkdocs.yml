@@ -46,6 +46,7 @@ plugins:
             show_root_full_path: false
             show_signature_annotations: true
             separate_signature: true
+            filters: ["!^_"]
             members_order: source
             heading_level: 2
 

@@ -5,7 +5,9 @@ their mathematics in Unicode, so no MathJax is shipped; mkdocs-jupyter's noteboo
 still emits a MathJax loader (an empty ``<script src="">`` and its configuration block),
 which is removed here. Any page that would still load a script, style sheet, font or image
 from another host is reported as a warning, which ``mkdocs build --strict`` turns into a
-failure.
+failure. The docstrings cite other objects with Sphinx roles (``:func:`analyze```), which
+mkdocstrings prints as written; they are shown as the plain name (``~`` keeps the last part,
+as in Sphinx).
 """
 import logging
 import re
@@ -20,9 +22,17 @@ _REMOTE = re.compile(
     r"|<link\b[^>]*\brel=\"(?:stylesheet|preconnect|preload|icon)\"[^>]*\bhref=\"(?:https?:)?//[^\"]*\""
     r"|@import\s+url\((?:https?:)?//[^)]*\)")
 
+_ROLE = re.compile(r":(?:class|func|meth|attr|mod|data|exc|obj):<code>(~?)([\w.]+)</code>")
+
+
+def _role(match):
+    name = match.group(2).rsplit(".", 1)[-1] if match.group(1) else match.group(2)
+    return f"<code>{name}</code>"
+
 
 def on_post_page(output, page, config):
     output = _MATHJAX.sub("", output)
+    output = _ROLE.sub(_role, output)
     for match in _REMOTE.finditer(output):
         log.warning("page %s loads %s from another host at view time", page.file.src_path,
                     match.group(0)[:120])
