@@ -15,8 +15,8 @@ import re
 log = logging.getLogger("mkdocs.hooks.smcgen")
 
 _MATHJAX = re.compile(
-    r"<!-- Load mathjax -->\s*<script src=\"\">\s*</script>.*?<!-- End of mathjax configuration -->",
-    re.S)
+    r"<!-- Load mathjax -->\s*<script src=\"\">\s*</script>"
+    r".*?<!-- End of mathjax configuration -->", re.S)
 _REMOTE = re.compile(
     r"<(?:script|img|iframe|source)\b[^>]*\bsrc=\"(?:https?:)?//[^\"]*\""
     r"|<link\b[^>]*\brel=\"(?:stylesheet|preconnect|preload|icon)\"[^>]*\bhref=\"(?:https?:)?//[^\"]*\""
