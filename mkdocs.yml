@@ -17,6 +17,9 @@ theme:
     - navigation.sections
     - content.code.copy
 
+extra_css:
+  - stylesheets/extra.css
+
 markdown_extensions:
   - tables
   - toc:
@@ -51,7 +54,7 @@ plugins:
             heading_level: 2
 
 validation:
-  omitted_files: warn
+  omitted_files: info        # a new docs/*.md page not yet in the nav is still built
   absolute_links: warn
   unrecognized_links: warn
   anchors: warn
