@@ -74,6 +74,10 @@ MAX_SIMPLIFY_NODES
 MAX_UNCERTAIN_CORNERS
     Most corners of the uncertain-parameter box the analysis visits
     (2 ** number of uncertain parameters that enter one bound).
+MAX_BOUND_BOXES
+    Most boxes the interval branch and bound of ``bounds: certified`` evaluates for one
+    bound (f_max or b_min). Running out is not an error: the bound is still guaranteed,
+    only less tight, and the report gives its gap to the sampled value.
 
 Steady-state refinement (:func:`smcgen.analysis.steady_state`)
 
@@ -108,6 +112,7 @@ __all__ = [
     "MAX_EXPANDED_TERMS",
     "MAX_SIMPLIFY_NODES",
     "MAX_UNCERTAIN_CORNERS",
+    "MAX_BOUND_BOXES",
     "NEWTON_MAX_ITERATIONS",
     "NEWTON_MAX_HALVINGS",
     "NEWTON_POLISH_STEPS",
@@ -132,6 +137,7 @@ MAX_DERIVED_NODES = 100_000
 MAX_EXPANDED_TERMS = 20_000
 MAX_SIMPLIFY_NODES = 600
 MAX_UNCERTAIN_CORNERS = 1024
+MAX_BOUND_BOXES = 20_000
 
 NEWTON_MAX_ITERATIONS = 60
 NEWTON_MAX_HALVINGS = 40

@@ -122,9 +122,10 @@ _SLIDING = {"type": "object", "additionalProperties": False, "maxProperties": 1,
                 "c": {"type": "array", "items": _num, "minItems": 1},
                 "Q": {"type": "array", "minItems": 2, "maxItems": 2,
                       "items": {"type": "array", "items": _num, "minItems": 2, "maxItems": 2}}}}
-_BOUNDS = {"oneOf": [{"const": "auto"},
-                     _obj({"f_max": {"oneOf": [_nonneg, {"const": "auto"}]},
-                           "b_min": {"oneOf": [_num, {"const": "auto"}]}})]}
+#: ``auto``: sampled; ``certified``: also a guaranteed bound by interval branch and bound
+_BOUNDS = {"oneOf": [{"enum": ["auto", "certified"]},
+                     _obj({"f_max": {"oneOf": [_nonneg, {"enum": ["auto", "certified"]}]},
+                           "b_min": {"oneOf": [_num, {"enum": ["auto", "certified"]}]}})]}
 _PREDICTOR = {"oneOf": [{"type": "null"}, _obj({
     "delay": _nonneg, "form": {"enum": ["auto", "thesis", "reanchored"]}})]}
 #: ``integral:`` of the nonlinear schemes: null/false (off) or the integral sliding surface.
@@ -340,7 +341,8 @@ class AdaptiveSettings(Settings):
                                               for f in fields(GainSettings)}),
                                  doc="adaptive gain (3.22)", nested=GainSettings)
     bounds: object = setting(None, schema=_BOUNDS,
-                             doc="f_max (3.16), b_min (3.17): numbers or auto")
+                             doc="f_max (3.16), b_min (3.17): numbers, auto (sampled) or "
+                             "certified (guaranteed by interval branch and bound)")
     predictor: object = setting(AUTO, schema=_PREDICTOR, null=None,
                                 doc="predictor (3.20) {delay, form: auto|thesis|reanchored}; "
                                 "absent: the model's delay, form auto (re-anchored when the "

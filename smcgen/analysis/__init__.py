@@ -22,6 +22,7 @@ import sympy as sp
 
 from smcgen import budgets
 from smcgen.analysis.bounds import b_min as compute_b_min
+from smcgen.analysis.bounds import certified_requested
 from smcgen.analysis.lie import first_nonvanishing, relative_degree
 from smcgen.analysis.linear import (
     adjugate_numerator,
@@ -170,10 +171,15 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
     bm = None
     if ss.uncertainty_given and nf is not None:
         region = dev_boxes if model.region else {}
-        bm = compute_b_min(nf.a, nf.da, x, region, unc_boxes, nominal)
+        bm = compute_b_min(nf.a, nf.da, x, region, unc_boxes, nominal,
+                           certified=certified_requested((ctrl or {}).get("bounds"), "b_min"))
         if bm.value <= 0:
             notes.append(f"b_min = 1 - sup|Δa/a| = {bm.value:.4g} <= 0 over the {bm.over}: the "
                          "uncertainty in the input gain is too large for the sliding law (3.17)")
+        elif bm.certified is not None and not bm.certified.value > 0:
+            notes.append(f"bounds: certified: the guaranteed lower bound of b_min is "
+                         f"{bm.certified.value:.4g} <= 0 over the {bm.over}: the sliding "
+                         "condition (3.17) is not guaranteed")
     steady = _steady_state(model, f, x, notes)
     sweep = setpoint_sweep(model, f, g, h, x)
     if sweep is not None and sweep.changes:

@@ -7,19 +7,29 @@ changes sign in the region, the bound does not exist and b_min is −inf. If a(x
 Δa(x) or the f_max function is undefined (NaN) or infinite at a sample, the bound
 does not exist either: an AnalysisError names the sample (narrow the region or fix
 the formula); such samples are never skipped.
+
+Sampling can only under-estimate a supremum. With ``certified=True`` (the controller
+setting ``bounds: certified``) the same supremum is also bounded from above by interval
+branch and bound over region × uncertain box (:mod:`smcgen.analysis.intervals`, budget
+:data:`smcgen.budgets.MAX_BOUND_BOXES`), reported as :class:`Certified` beside the
+sampled value: a guaranteed f_max >= the true sup and b_min <= the true inf.
 """
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from itertools import product
 
 import numpy as np
 import sympy as sp
 
+from smcgen import budgets
+from smcgen.analysis.intervals import sup_abs
 from smcgen.errors import AnalysisError
 from smcgen.symbolic import numeric_function
 
-__all__ = ["BMin", "b_min", "FMax", "f_max"]
+__all__ = ["BMin", "b_min", "FMax", "f_max", "Certified", "certified_requested"]
 
 _SAMPLES = 4000
 
@@ -50,6 +60,50 @@ def _not_finite(what: str, value: float, names, values, over: str) -> AnalysisEr
                          f"exist; {fix}")
 
 
+def certified_requested(bounds, quantity: str) -> bool:
+    """Whether the controller's ``bounds`` setting asks for the certified ``quantity``
+    (``"f_max"`` or ``"b_min"``): ``bounds: certified`` or ``{quantity: certified}``."""
+    if bounds == "certified":
+        return True
+    return isinstance(bounds, Mapping) and bounds.get(quantity) == "certified"
+
+
+@dataclass(frozen=True)
+class Certified:
+    """A guaranteed bound of the supremum beside the sampled one (``bounds: certified``).
+
+    ``value`` is an upper bound of f_max or a lower bound of b_min over region ×
+    uncertain box, valid whether or not the search closed its gap (``complete``): it is
+    the worst bound over the boxes left when the budget of ``boxes`` ran out.
+    """
+
+    value: float         # guaranteed: f_max <= value, resp. b_min >= value (±inf: none)
+    sampled: float       # the sampled value it stands beside
+    boxes: int           # boxes evaluated by the branch and bound
+    complete: bool       # the gap closed to the tolerance within the budget
+
+    @property
+    def gap(self) -> float:
+        """|certified − sampled|: how much the sampling may have missed at most."""
+        return abs(self.value - self.sampled)
+
+    def summary(self, name: str) -> str:
+        """``certified f_max = 1.2 (sampled 1.19, gap 0.01, 311 boxes)``."""
+        budget = ("" if self.complete else
+                  f", the budget of {budgets.MAX_BOUND_BOXES} boxes "
+                  "(smcgen.budgets.MAX_BOUND_BOXES) spent before the gap closed")
+        return (f"certified {name} = {self.value:.6g} (sampled {self.sampled:.6g}, gap "
+                f"{self.gap:.3g}, {self.boxes} boxes{budget})")
+
+
+def _certified_sup(expr, symbols, box: dict, start: float, what: str):
+    try:
+        return sup_abs(expr, symbols, box, max_boxes=budgets.MAX_BOUND_BOXES, start=start)
+    except ValueError as exc:
+        raise AnalysisError(f"bounds: certified: {what} cannot be bounded by interval "
+                            f"arithmetic: {exc}; use bounds: auto") from None
+
+
 @dataclass(frozen=True)
 class BMin:
     value: float
@@ -57,10 +111,17 @@ class BMin:
     constant: bool       # Δa/a does not depend on the states
     #: when a(x) changes sign (value −inf): "a = … at <point> and … at <point>"
     sign_change: str | None = None
+    #: the guaranteed lower bound, when asked for (``certified=True``)
+    certified: Certified | None = None
 
 
-def b_min(a, da, x, op_dev_box: dict, unc_boxes: dict, nominal: dict, seed: int = 0) -> BMin:
-    """1 − sup |Δa/a| (3.17); ``op_dev_box`` maps deviation states to (low, high)."""
+def b_min(a, da, x, op_dev_box: dict, unc_boxes: dict, nominal: dict, seed: int = 0,
+          certified: bool = False) -> BMin:
+    """1 − sup |Δa/a| (3.17); ``op_dev_box`` maps deviation states to (low, high).
+
+    ``certified``: also a guaranteed lower bound (:class:`Certified`), unless a(x) is
+    seen to change sign.
+    """
     a = sp.sympify(a).xreplace(nominal)
     da = sp.sympify(da)
     unc = sorted((da.free_symbols | a.free_symbols) - set(x), key=str)
@@ -102,21 +163,31 @@ def b_min(a, da, x, op_dev_box: dict, unc_boxes: dict, nominal: dict, seed: int 
             where = " and ".join(f"a = {av[k]:.4g} at {p}" for k, p in zip((k_lo, k_hi), pts))
             return BMin(-np.inf, over, constant, where)
         worst = max(worst, float(np.max(np.abs(dv / av))))
-    return BMin(1.0 - worst, over, constant)
+    cert = None
+    if certified:
+        box = {**{xi: op_dev_box.get(xi, (0.0, 0.0)) for xi in x},
+               **{s: unc_boxes.get(s, (float(nominal.get(s, 0)),) * 2) for s in unc}}
+        sup = _certified_sup(da / a, list(x) + unc, box, worst, "Δa/a (3.17)")
+        # 1 − upper, rounded down: the bound stays a lower bound in doubles
+        low = math.nextafter(1.0 - sup.upper, -math.inf) if math.isfinite(sup.upper) else -math.inf
+        cert = Certified(low, 1.0 - worst, sup.boxes, sup.complete)
+    return BMin(1.0 - worst, over, constant, certified=cert)
 
 
 @dataclass(frozen=True)
 class FMax:
     value: float
     over: str
+    #: the guaranteed upper bound, when asked for (``certified=True``)
+    certified: Certified | None = None
 
 
 def f_max(a, b, da, db, x, op_dev_box: dict, unc_boxes: dict, nominal: dict,
-          seed: int = 0) -> FMax:
+          seed: int = 0, certified: bool = False) -> FMax:
     """f_max = sup |Δb − Δa b/a| (3.16) by sampling, then local maximisation from the best.
 
     Over the uncertain box (corners and samples) and the region (without one, at the
-    operating point only).
+    operating point only). ``certified``: also a guaranteed upper bound (:class:`Certified`).
     """
     from scipy.optimize import minimize
 
@@ -156,4 +227,10 @@ def f_max(a, b, da, db, x, op_dev_box: dict, unc_boxes: dict, nominal: dict,
         res = minimize(objective, pts[i], method="L-BFGS-B", bounds=list(zip(lows, highs)))
         if res.success and np.isfinite(res.fun):
             best = max(best, -float(res.fun))
-    return FMax(best, over)
+    cert = None
+    if certified:
+        syms = list(x) + unc
+        sup = _certified_sup(expr, syms, {s: (lo, hi) for s, lo, hi in zip(syms, lows, highs)},
+                             best, "f(x) = Δb − Δa b/a (3.16)")
+        cert = Certified(sup.upper, best, sup.boxes, sup.complete)
+    return FMax(best, over, cert)

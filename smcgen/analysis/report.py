@@ -86,6 +86,10 @@ def analysis_json(an: Analysis, design: ControllerDesign | None = None) -> dict:
             out["zero_dynamics"] = zd
         if an.b_min is not None:
             out["bounds"] = {"b_min": _num(an.b_min.value), "over": an.b_min.over}
+            cb = an.b_min.certified
+            if cb is not None:       # bounds: certified only: other models' JSON unchanged
+                out["bounds"]["certified"] = {"b_min": _num(cb.value), "gap": _num(cb.gap),
+                                              "boxes": cb.boxes, "complete": cb.complete}
         se = design.seom
         if se is not None:
             out["seom"] = {
@@ -230,6 +234,8 @@ def analysis_text(an: Analysis, design: ControllerDesign | None = None) -> str:
         if an.b_min is not None:
             L.append(f"  b_min = 1 - sup|Δa/a| = {an.b_min.value:.4g} over the {an.b_min.over} "
                      "(3.17)")
+            if an.b_min.certified is not None:
+                L.append(f"    guaranteed: {an.b_min.certified.summary('b_min')}")
         L.append("")
         if an.minimum_phase:
             L.append("Verdict: MINIMUM PHASE. The zero dynamics are stable, so input-output "

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
+from smcgen.analysis.bounds import b_min as compute_b_min
 from smcgen.analysis.bounds import f_max as compute_f_max
 from smcgen.errors import SynthesisError
 from smcgen.ir import Analysis, ControllerLaw, ExprFunction, RK4Function, StateField, freeze
@@ -272,6 +273,11 @@ def setpoint_window(an: Analysis, output) -> tuple[float, float]:
     return -NO_BOUND, NO_BOUND
 
 
+def _certified_json(cb) -> dict:
+    """The resolved settings' record of a certified bound (docs/json-outputs.md)."""
+    return {"sampled": cb.sampled, "gap": cb.gap, "boxes": cb.boxes, "complete": cb.complete}
+
+
 def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: Surface, *,
              delta, a, b, da, db, lambda_s, b_min_auto, output, extra_settings=None,
              extra_constants=None, extra_fields=(), extra_functions=None) -> ControllerLaw:
@@ -291,7 +297,8 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
     rho = len(c)
     rules = dict(sf.rules)
     bounds = settings.bounds
-    bounds = {"f_max": "auto", "b_min": "auto"} if bounds in (None, "auto") else dict(bounds)
+    bounds = ({"f_max": bounds, "b_min": bounds} if bounds in (None, "auto", "certified")
+              else dict(bounds))
     notes = list(sf.notes)
     nominal = model.nominal_values()
     unc_boxes = {model.symbols[k]: (p.low, p.high) for k, p in model.uncertain.items()}
@@ -299,13 +306,32 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
                    model.region[s][1] - ss.operating_point[s])
               for s, xs in zip(ss.states, x) if s in model.region}
     at_start = {E: sp.S.One}
+    certified: dict = {}     # bounds: certified: sampled value, gap, boxes of each bound
     b_min = bounds.get("b_min", "auto")
-    if b_min == "auto":
+    if b_min == "certified" and model.uncertain and b_min_auto is not None \
+            and b_min_auto.certified is None and not b_min_auto.sign_change:
+        b_min_auto = compute_b_min(a.xreplace(at_start), sp.sympify(da).xreplace(at_start), x,
+                                   region, unc_boxes, nominal, certified=True)
+    if b_min in (None, "auto", "certified"):
         if b_min_auto is None:
             if model.uncertain:
-                raise SynthesisError("bounds.b_min = auto could not be computed; give a number")
+                raise SynthesisError(f"bounds.b_min = {b_min} could not be computed; give a "
+                                     "number")
             b_min = 1.0
             notes.append("b_min = 1: no uncertain parameters (the nominal input gain)")
+        elif b_min == "certified" and b_min_auto.certified is not None:
+            cb = b_min_auto.certified
+            if not cb.value > 0:
+                raise SynthesisError(
+                    f"bounds: certified: the guaranteed lower bound of b_min = 1 - sup|Δa/a| "
+                    f"(3.17) over the {b_min_auto.over} and the uncertain box is "
+                    f"{cb.value:.4g} <= 0 ({cb.summary('b_min')}): the sliding condition is "
+                    "not guaranteed; narrow the `uncertain` ranges or `region`, or use "
+                    "bounds: auto to accept the sampled value")
+            b_min = cb.value
+            certified["b_min"] = _certified_json(cb)
+            notes.append(f"b_min = {b_min:.6g} guaranteed over the {b_min_auto.over} (3.17): "
+                         + cb.summary("b_min"))
         else:
             b_min = b_min_auto.value
             notes.append(f"b_min = {b_min:.6g} computed over the {b_min_auto.over} (3.17)")
@@ -326,17 +352,31 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
         notes.append(f"b̂_min = {b_min:g} is larger than the computed 1 - sup|Δa/a| = "
                      f"{b_min_auto.value:.4g} over the {b_min_auto.over}")
     f_max = bounds.get("f_max", "auto")
-    if f_max == "auto":
+    if f_max in (None, "auto", "certified"):
         if not model.uncertain:
             f_max = 0.0
             notes.append("f_max = 0: no uncertain parameters")
         else:
             fm = compute_f_max(a.xreplace(at_start), b.xreplace(at_start),
                                sp.sympify(da).xreplace(at_start),
-                               sp.sympify(db).xreplace(at_start), x, region, unc_boxes, nominal)
-            f_max = fm.value
-            notes.append(f"f_max = {f_max:.6g} computed over the {fm.over} (3.16)"
-                         + (" at t = 0" if lambda_s else ""))
+                               sp.sympify(db).xreplace(at_start), x, region, unc_boxes, nominal,
+                               certified=f_max == "certified")
+            when = " at t = 0" if lambda_s else ""
+            if fm.certified is not None:
+                if not math.isfinite(fm.certified.value):
+                    raise SynthesisError(
+                        f"bounds: certified: f_max (3.16) has no finite guaranteed bound over "
+                        f"the {fm.over} and the uncertain box ({fm.certified.summary('f_max')})"
+                        ": interval arithmetic finds a division by an interval containing 0 "
+                        "or a log/sqrt reaching below 0 on every box left; narrow `region` "
+                        "or use bounds: auto")
+                f_max = fm.certified.value
+                certified["f_max"] = _certified_json(fm.certified)
+                notes.append(f"f_max = {f_max:.6g} guaranteed over the {fm.over} (3.16){when}: "
+                             + fm.certified.summary("f_max"))
+            else:
+                f_max = fm.value
+                notes.append(f"f_max = {f_max:.6g} computed over the {fm.over} (3.16){when}")
     f_max = float(f_max)
 
     lam = sf.lam
@@ -425,7 +465,8 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
         "scheme": scheme.value, "sample_time": ts, "sliding": {"c": list(c)}, "beta": beta,
         "gain": {"k0": k0, "gamma": gamma, "k_max": k_max, "leakage": leakage,
                  "dead_zone": dead_zone, "kappa": kappa},
-        "bounds": {"f_max": f_max, "b_min": b_min},
+        "bounds": {"f_max": f_max, "b_min": b_min,
+                   **({"certified": certified} if certified else {})},
         "predictor": ({"delay": steps * ts, "samples": steps, "form": sf.predictor["form"]}
                       if use_pred else None),
         "integral": ({"gain": sf.lam_i, "c0": sf.c0, "anti_windup": "conditional"
