@@ -72,8 +72,9 @@ def _number(e: sp.Expr):
         return iv.mpf(int(e))
     if e.is_Rational:
         return iv.mpf(int(e.p)) / iv.mpf(int(e.q))
-    if e.is_Float:
-        return iv.mpf(mpmath.mpf(e._mpf_))
+    if e.is_Float:                 # its exact binary value, whatever its precision
+        r = sp.Rational(e)
+        return iv.mpf(int(r.p)) / iv.mpf(int(r.q))
     if e is sp.pi:
         return iv.pi
     if e is sp.E:
@@ -129,7 +130,7 @@ def _recip(v):
 def _pow(base, expo: sp.Expr, expo_iv):
     """base**expo: integer powers of any base; other powers of a base >= 0 (> 0 for a
     negative or symbolic exponent), as the real function the C code evaluates."""
-    if expo.is_Integer:
+    if expo.is_Integer or (expo.is_Float and float(expo).is_integer()):
         n = int(expo)
         if n == 0:
             return iv.mpf(1)
