@@ -3,8 +3,9 @@
 For ``bounds: certified`` (docs/model-format.md, controller settings): the sampled
 ``f_max`` (3.16) and ``b_min`` (3.17) of :mod:`smcgen.analysis.bounds` can only
 under-estimate a supremum; here an expression is evaluated in interval arithmetic
-(mpmath's ``iv`` context, which rounds every endpoint outward, so the enclosure holds for
-the real numbers and not only for doubles) over a box of its symbols, and
+(mpmath's interval functions, ``mpmath.libmp.libmpi``, which round every endpoint outward,
+so the enclosure holds for the real numbers and not only for doubles) over a box of its
+symbols, and
 :func:`sup_abs` bisects the box until the largest upper bound of |expr| over the remaining
 boxes is within a tolerance of the best value found at a point, or the box budget
 (:data:`smcgen.budgets.MAX_BOUND_BOXES`) is spent. Either way the returned bound is
@@ -36,95 +37,121 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import mpmath
+import mpmath.libmp.libmpi as mpi
+import numpy as np
 import sympy as sp
-from mpmath import iv
+from mpmath.libmp import (
+    finf,
+    fnan,
+    fninf,
+    fone,
+    from_float,
+    from_int,
+    fzero,
+    mpf_abs,
+    mpf_ge,
+    mpf_gt,
+    mpf_le,
+    mpf_lt,
+    round_ceiling,
+    round_floor,
+    to_float,
+)
+
+from smcgen.symbolic import numeric_function
 
 __all__ = ["interval", "compile_interval", "sup_abs", "Supremum"]
 
+#: Working precision (bits) of the interval endpoints; every operation rounds outward.
+# mpmath's libmpi works on (low, high) pairs of raw mpf values; calling it directly, not
+# through mpmath.iv's number objects, makes a box evaluation several times cheaper.
+_PREC = 53
+_SPECIAL = (finf, fninf, fnan)
+
+
 def _up(v) -> float:
-    """The smallest double >= v (v an mpmath number)."""
-    f = float(v)
-    return math.nextafter(f, math.inf) if f < v else f
+    """The smallest double >= v (v a raw mpf)."""
+    return to_float(v, rnd=round_ceiling)
 
 
 def _down(v) -> float:
     """The largest double <= v."""
-    f = float(v)
-    return math.nextafter(f, -math.inf) if f > v else f
-
-
-def _ends(v) -> tuple:
-    lo, hi = v._mpi_
-    return mpmath.mpf(lo), mpmath.mpf(hi)
+    return to_float(v, rnd=round_floor)
 
 
 def _finite(v):
-    if v is None:
+    if v is None or v[0] in _SPECIAL or v[1] in _SPECIAL:
         return None
-    lo, hi = _ends(v)
-    return v if mpmath.isfinite(lo) and mpmath.isfinite(hi) else None
+    return v
 
 
-def _number(e: sp.Expr):
+def _point(x) -> tuple:
+    return (x, x)
+
+
+def _const(p: int, q: int = 1) -> tuple:
+    return mpi.mpi_div(_point(from_int(p)), _point(from_int(q)), _PREC)
+
+
+def _number(e: sp.Expr) -> tuple:
     """A guaranteed enclosure of a SymPy number (rationals exactly, floats as stored)."""
-    if e.is_Integer:
-        return iv.mpf(int(e))
     if e.is_Rational:
-        return iv.mpf(int(e.p)) / iv.mpf(int(e.q))
+        return _const(int(e.p), int(e.q))
     if e.is_Float:                 # its exact binary value, whatever its precision
         r = sp.Rational(e)
-        return iv.mpf(int(r.p)) / iv.mpf(int(r.q))
+        return _const(int(r.p), int(r.q))
     if e is sp.pi:
-        return iv.pi
+        return mpi.mpi_pi(_PREC)
     if e is sp.E:
-        return iv.e
+        return mpi.mpi_exp(_point(fone), _PREC)
     raise ValueError(f"no interval for the number {e}")
 
 
-def _monotone(fun, v, increasing=True):
-    """Enclosure of a monotone function from its enclosures at the two endpoints."""
-    lo, hi = _ends(v)
-    a, b = fun(iv.mpf(lo)), fun(iv.mpf(hi))
+def _monotone(fun, v):
+    """Enclosure of an increasing function from its enclosures at the two endpoints."""
+    a, b = fun(_point(v[0])), fun(_point(v[1]))
     if a is None or b is None:
         return None
-    if not increasing:
-        a, b = b, a
-    return iv.mpf([_ends(a)[0], _ends(b)[1]])
+    return (a[0], b[1])
+
+
+def _exp(v):
+    return mpi.mpi_exp(v, _PREC)
 
 
 def _log(v):
-    lo, _ = _ends(v)
-    return iv.log(v) if lo > 0 else None
+    return mpi.mpi_log(v, _PREC) if mpf_gt(v[0], fzero) else None
 
 
 def _sqrt(v):
-    lo, _ = _ends(v)
-    return iv.sqrt(v) if lo >= 0 else None
+    return mpi.mpi_sqrt(v, _PREC) if mpf_ge(v[0], fzero) else None
 
 
 def _tanh(v):
-    return _monotone(lambda p: 1 - 2 / (iv.exp(2 * p) + 1), v)
+    one, two = _point(fone), _const(2)
+
+    def at(p):       # tanh p = 1 − 2/(e^{2p} + 1), an enclosure at a point
+        return mpi.mpi_sub(one, mpi.mpi_div(two, mpi.mpi_add(
+            mpi.mpi_exp(mpi.mpi_mul(two, p, _PREC), _PREC), one, _PREC), _PREC), _PREC)
+    return _monotone(at, v)
 
 
 def _abs(v):
-    lo, hi = _ends(v)
-    if lo >= 0:
-        return v
-    if hi <= 0:
-        return -v
-    return iv.mpf([0, max(-lo, hi)])
+    return mpi.mpi_abs(v, _PREC)
 
 
 def _sign(v):
-    lo, hi = _ends(v)
-    return iv.mpf([-1 if lo < 0 else (0 if lo == 0 else 1),
-                   1 if hi > 0 else (0 if hi == 0 else -1)])
+    lo, hi = v
+
+    def sgn(x):
+        return -1 if mpf_lt(x, fzero) else (1 if mpf_gt(x, fzero) else 0)
+    return (from_int(sgn(lo)), from_int(sgn(hi)))
 
 
 def _recip(v):
-    lo, hi = _ends(v)
-    return None if lo <= 0 <= hi else 1 / v
+    if mpf_le(v[0], fzero) and mpf_le(fzero, v[1]):
+        return None
+    return mpi.mpi_div(_point(fone), v, _PREC)
 
 
 def _pow(base, expo: sp.Expr, expo_iv):
@@ -133,35 +160,43 @@ def _pow(base, expo: sp.Expr, expo_iv):
     if expo.is_Integer or (expo.is_Float and float(expo).is_integer()):
         n = int(expo)
         if n == 0:
-            return iv.mpf(1)
-        p = base ** abs(n)         # mpmath's integer power is exact about even powers
+            return _point(fone)
+        p = mpi.mpi_pow_int(base, abs(n), _PREC)   # even powers of a base around 0: [0, …]
         return p if n > 0 else _recip(p)
-    lo, _ = _ends(base)
-    if expo.is_number and expo.is_Rational and expo == sp.Rational(1, 2):
+    if expo.is_Rational and expo == sp.Rational(1, 2):
         return _sqrt(base)
-    if expo.is_number and expo_iv is not None and _ends(expo_iv)[0] > 0:
-        if lo < 0:
-            return None
-        e = expo_iv
-        # x**e increases on [0, inf) for e > 0; 0**e = 0
-        return _monotone(lambda p: iv.mpf(0) if _ends(p)[1] == 0 else iv.exp(e * iv.log(p)),
-                         base)
-    if lo <= 0 or expo_iv is None:
+    if expo_iv is None:
         return None
-    return iv.exp(expo_iv * iv.log(base))
+    if expo.is_number and mpf_gt(expo_iv[0], fzero):
+        if mpf_lt(base[0], fzero):
+            return None
+
+        def at(p):   # x**e increases on [0, inf) for e > 0; 0**e = 0
+            if p[1] == fzero:
+                return _point(fzero)
+            return _exp(mpi.mpi_mul(expo_iv, mpi.mpi_log(p, _PREC), _PREC))
+        return _monotone(at, base)
+    if mpf_le(base[0], fzero):
+        return None
+    return _exp(mpi.mpi_mul(expo_iv, mpi.mpi_log(base, _PREC), _PREC))
 
 
-def _minmax(args, pick):
-    ends = [_ends(a) for a in args]
-    return iv.mpf([pick(e[0] for e in ends), pick(e[1] for e in ends)])
+def _minmax(args, pick_min: bool):
+    def pick(xs):
+        out = xs[0]
+        for x in xs[1:]:
+            if (mpf_lt(x, out) if pick_min else mpf_gt(x, out)):
+                out = x
+        return out
+    return (pick([a[0] for a in args]), pick([a[1] for a in args]))
 
 
 _UNARY: dict = {
-    sp.exp: iv.exp,
+    sp.exp: _exp,
     sp.log: _log,
-    sp.sin: iv.sin,
-    sp.cos: iv.cos,
-    sp.tan: iv.tan,
+    sp.sin: lambda v: mpi.mpi_sin(v, _PREC),
+    sp.cos: lambda v: mpi.mpi_cos(v, _PREC),
+    sp.tan: lambda v: mpi.mpi_tan(v, _PREC),
     sp.tanh: _tanh,
     sp.Abs: _abs,
     sp.sign: _sign,
@@ -169,8 +204,9 @@ _UNARY: dict = {
 
 
 def compile_interval(expr, symbols) -> Callable[[list], object]:
-    """A function of a list of intervals (one per symbol) to an enclosure of ``expr``, or
-    None when no finite enclosure was found; common sub-expressions are evaluated once."""
+    """A function of a list of intervals (one per symbol, (low, high) pairs of raw mpmath
+    numbers) to an enclosure of ``expr``, or None when no finite enclosure was found; common
+    sub-expressions are evaluated once."""
     expr = sp.sympify(expr)
     index = {s: i for i, s in enumerate(symbols)}
     missing = expr.free_symbols - set(index)
@@ -194,22 +230,22 @@ def compile_interval(expr, symbols) -> Callable[[list], object]:
         kids = [build(a) for a in e.args]
         if e.is_Add:
             def add(args, cache):
-                out = iv.mpf(0)
+                out = _point(fzero)
                 for k in kids:
                     v = k(args, cache)
                     if v is None:
                         return None
-                    out = out + v
+                    out = mpi.mpi_add(out, v, _PREC)
                 return _finite(out)
             return add
         if e.is_Mul:
             def mul(args, cache):
-                out = iv.mpf(1)
+                out = _point(fone)
                 for k in kids:
                     v = k(args, cache)
                     if v is None:
                         return None
-                    out = out * v
+                    out = mpi.mpi_mul(out, v, _PREC)
                 return _finite(out)
             return mul
         if e.is_Pow:
@@ -223,11 +259,11 @@ def compile_interval(expr, symbols) -> Callable[[list], object]:
                 return _finite(_pow(b, expo, expo_f(args, cache)))
             return power
         if isinstance(e, (sp.Min, sp.Max)):
-            pick = min if isinstance(e, sp.Min) else max
+            pick_min = isinstance(e, sp.Min)
 
             def minmax(args, cache):
                 vs = [k(args, cache) for k in kids]
-                return None if any(v is None for v in vs) else _minmax(vs, pick)
+                return None if any(v is None for v in vs) else _minmax(vs, pick_min)
             return minmax
         fun = _UNARY.get(e.func)
         if fun is None or len(kids) != 1:
@@ -254,11 +290,7 @@ def compile_interval(expr, symbols) -> Callable[[list], object]:
 
 
 def _box_ivs(symbols, box) -> list:
-    out = []
-    for s in symbols:
-        lo, hi = box[s]
-        out.append(iv.mpf([float(lo), float(hi)]))
-    return out
+    return [(from_float(float(box[s][0])), from_float(float(box[s][1]))) for s in symbols]
 
 
 def interval(expr, symbols, box) -> tuple[float, float]:
@@ -267,8 +299,7 @@ def interval(expr, symbols, box) -> tuple[float, float]:
     v = compile_interval(expr, symbols)(_box_ivs(symbols, box))
     if v is None:
         return -math.inf, math.inf
-    lo, hi = _ends(v)
-    return _down(lo), _up(hi)
+    return _down(v[0]), _up(v[1])
 
 
 @dataclass(frozen=True)
@@ -276,7 +307,7 @@ class Supremum:
     """A guaranteed upper bound of sup |expr| over a box, and how it was reached."""
 
     upper: float         # guaranteed: sup |expr| <= upper (inf: no finite bound found)
-    lower: float         # |expr| at the best point found (sup |expr| >= lower)
+    lower: float         # |expr| at the best point found, in doubles (≈ <= sup |expr|)
     boxes: int           # boxes evaluated
     complete: bool       # upper - lower closed to the tolerance within the budget
 
@@ -299,19 +330,23 @@ def sup_abs(expr, symbols, box, *, max_boxes: int, rtol: float = 1e-3, atol: flo
     scale = [(h - lo) or 1.0 for lo, h in zip(lows, highs)]
     best = float(start)
 
+    point = numeric_function(symbols, expr, "numpy")
+
     def upper_of(lo, hi) -> float:
-        v = ev([iv.mpf([a, b]) for a, b in zip(lo, hi)])
+        v = ev([(from_float(a), from_float(b)) for a, b in zip(lo, hi)])
         if v is None:
             return math.inf
-        a, b = _ends(v)
-        return _up(max(abs(a), abs(b)))
+        a, b = mpf_abs(v[0]), mpf_abs(v[1])
+        return _up(b if mpf_lt(a, b) else a)
 
     def point_value(p) -> float:
-        v = ev([iv.mpf(c) for c in p])
-        if v is None:
+        # the best value found only decides when to stop; the bound is the enclosures'
+        try:
+            with np.errstate(all="ignore"):
+                v = abs(float(point(*(np.float64(c) for c in p))))
+        except (ArithmeticError, ValueError):
             return 0.0
-        a, b = _ends(v)
-        return float(min(abs(a), abs(b))) if a * b > 0 or a == b else 0.0
+        return v if math.isfinite(v) else 0.0
 
     heap: list = []
     count = 0
