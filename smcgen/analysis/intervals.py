@@ -60,7 +60,7 @@ from mpmath.libmp import (
 
 from smcgen.symbolic import numeric_function
 
-__all__ = ["interval", "compile_interval", "sup_abs", "Supremum"]
+__all__ = ["interval", "compile_interval", "compile_intervals", "sup_abs", "Supremum"]
 
 #: Working precision (bits) of the interval endpoints; every operation rounds outward.
 # mpmath's libmpi works on (low, high) pairs of raw mpf values; calling it directly, not
@@ -207,12 +207,19 @@ def compile_interval(expr, symbols) -> Callable[[list], object]:
     """A function of a list of intervals (one per symbol, (low, high) pairs of raw mpmath
     numbers) to an enclosure of ``expr``, or None when no finite enclosure was found; common
     sub-expressions are evaluated once."""
-    expr = sp.sympify(expr)
+    ev = compile_intervals([expr], symbols)
+    return lambda args: ev(args)[0]
+
+
+def compile_intervals(exprs, symbols) -> Callable[[list], list]:
+    """:func:`compile_interval` of several expressions at once, sharing their common
+    sub-expressions: the function returns the list of their enclosures."""
+    exprs = [sp.sympify(e) for e in exprs]
     index = {s: i for i, s in enumerate(symbols)}
-    missing = expr.free_symbols - set(index)
+    missing = set().union(*(e.free_symbols for e in exprs)) - set(index)
     if missing:
         raise ValueError(f"no interval given for {sorted(map(str, missing))}")
-    reps, (body,) = sp.cse(expr, order="none")
+    reps, bodies = sp.cse(exprs, order="none")
     env: dict = {}
 
     def build(e: sp.Expr) -> Callable[[list], object]:
@@ -279,13 +286,13 @@ def compile_interval(expr, symbols) -> Callable[[list], object]:
     for k, (sym, sub) in enumerate(reps):
         steps.append(build(sub))
         env[sym] = k             # later uses of the cse symbol read the cached value
-    final = build(body)
+    finals = [build(body) for body in bodies]
 
-    def evaluate(args: list):
+    def evaluate(args: list) -> list:
         cache: list = []
         for st in steps:
             cache.append(st(args, cache))
-        return final(args, cache)
+        return [final(args, cache) for final in finals]
     return evaluate
 
 
@@ -324,16 +331,45 @@ def sup_abs(expr, symbols, box, *, max_boxes: int, rtol: float = 1e-3, atol: flo
     left, which cover the whole box.
     """
     symbols = list(symbols)
-    ev = compile_interval(expr, symbols)
     lows = [float(box[s][0]) for s in symbols]
     highs = [float(box[s][1]) for s in symbols]
     scale = [(h - lo) or 1.0 for lo, h in zip(lows, highs)]
     best = float(start)
+    ev = compile_interval(expr, symbols)
+    # the mean-value form f(m) + ∇f(X)·(X − m) encloses f too, and its overestimate shrinks
+    # with the square of the box's width where the natural one's shrinks with the width
+    moving = [i for i, (lo, h) in enumerate(zip(lows, highs)) if h > lo]
+    try:                      # f and ∇f in one pass: they share most sub-expressions
+        ev_all = compile_intervals([expr] + [sp.diff(expr, symbols[i]) for i in moving],
+                                   symbols)
+    except ValueError:        # a derivative the interval arithmetic lacks (Heaviside, ...)
+        ev_all = None
+
+    def enclosure(lo, hi):
+        ivs = [(from_float(a), from_float(b)) for a, b in zip(lo, hi)]
+        if ev_all is None:
+            return ev(ivs)
+        v, *grads = ev_all(ivs)
+        if v is None or any(g is None for g in grads):
+            return v
+        mid = [(a + b) / 2 for a, b in zip(lo, hi)]
+        mv = ev([_point(from_float(m)) for m in mid])
+        if mv is None:
+            return v
+        for g, i in zip(grads, moving):
+            m = from_float(mid[i])
+            # X_i − m_i, rounded outward
+            d = mpi.mpi_sub((from_float(lo[i]), from_float(hi[i])), (m, m), _PREC)
+            mv = mpi.mpi_add(mv, mpi.mpi_mul(g, d, _PREC), _PREC)
+        if _finite(mv) is None:
+            return v
+        # both enclose f over the box, so their intersection does
+        return (mv[0] if mpf_gt(mv[0], v[0]) else v[0], mv[1] if mpf_lt(mv[1], v[1]) else v[1])
 
     point = numeric_function(symbols, expr, "numpy")
 
     def upper_of(lo, hi) -> float:
-        v = ev([(from_float(a), from_float(b)) for a, b in zip(lo, hi)])
+        v = enclosure(lo, hi)
         if v is None:
             return math.inf
         a, b = mpf_abs(v[0]), mpf_abs(v[1])

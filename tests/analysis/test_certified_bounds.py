@@ -2,7 +2,7 @@
 
 - the interval enclosure holds: for random boxes and random points inside them, the value
   of an expression (exp, log, sqrt, powers, division, tanh, abs, max) is inside the
-  enclosure over the box (hypothesis);
+  enclosure over the box, and |value| below the branch-and-bound bound (hypothesis);
 - on a small two-state nonlinear reactor, the certified f_max is >= the sampled one and
   within a stated factor of a dense 400 × 400 grid maximum; the certified b_min is <= the
   sampled one and within the factor of the grid minimum;
@@ -71,6 +71,19 @@ def test_the_enclosure_holds_at_every_point_of_the_box(data, k):
         assert (lo, hi) == (-np.inf, np.inf)
         return
     assert lo <= v <= hi, (expr, (xlo, xhi), (ylo, yhi), px, py, lo, hi, v)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=_box_and_point(), k=st.integers(0, len(EXPRESSIONS) - 1))
+def test_the_branch_and_bound_bound_holds_at_every_point_of_the_box(data, k):
+    """Also through the mean-value form f(m) + ∇f(X)·(X − m) the search intersects with."""
+    (xlo, xhi), (ylo, yhi), px, py = data
+    px, py = min(max(px, xlo), xhi), min(max(py, ylo), yhi)
+    expr = EXPRESSIONS[k]
+    s = sup_abs(expr, [X, Y], {X: (xlo, xhi), Y: (ylo, yhi)}, max_boxes=25)
+    v = _exact(expr, px, py)
+    if v is not None:
+        assert abs(v) <= s.upper, (expr, (xlo, xhi), (ylo, yhi), px, py, s, v)
 
 
 def test_the_branch_and_bound_bound_is_above_the_supremum():
