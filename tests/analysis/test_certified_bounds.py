@@ -27,7 +27,7 @@ from smcgen.analysis.bounds import b_min, f_max
 from smcgen.analysis.intervals import interval, sup_abs
 from smcgen.cli import main
 from smcgen.model import load_model_text
-from smcgen.pipeline import analyze
+from smcgen.pipeline import analyze, synthesize
 
 X, Y = sp.symbols("x y")
 
@@ -92,6 +92,13 @@ def test_the_branch_and_bound_bound_is_above_the_supremum():
     assert s.complete and 3 * np.e**2 - 8 <= s.upper <= (3 * np.e**2 - 8) * 1.001
     unbounded = sup_abs(1 / X, [X], {X: (-1, 1)}, max_boxes=200)
     assert unbounded.upper == np.inf and not unbounded.complete
+
+
+def test_a_spent_budget_still_gives_a_bound_above_the_supremum():
+    spike = 1.2 / (1 + 1e8 * ((X - sp.Float("0.7123")) ** 2 + (Y - sp.Float("0.4321")) ** 2))
+    s = sup_abs(spike, [X, Y], {X: (0.5, 1.0), Y: (0.0, 1.0)}, max_boxes=9)
+    assert not s.complete and s.boxes <= 9
+    assert s.upper >= 1.2
 
 
 # ------------------------------------------------------------------- the two-state reactor
@@ -205,6 +212,17 @@ def test_a_model_with_certified_bounds_compiles_and_reports_them(tmp_path, capsy
     assert bounds["f_max"] >= bounds["certified"]["f_max"]["sampled"]
     assert any(n.startswith("f_max = ") and "certified f_max" in n
                for n in out["controller"]["notes"])
+
+
+def test_certified_f_max_alone_keeps_the_sampled_b_min():
+    text = REACTOR.replace("bounds: certified", "bounds: {f_max: certified}")
+    an = analyze(load_model_text(text))
+    assert an.b_min.certified is None
+    law = synthesize(an)
+    bounds = law.settings["bounds"]
+    assert bounds["b_min"] == an.b_min.value
+    assert set(bounds["certified"]) == {"f_max"}
+    assert bounds["f_max"] >= bounds["certified"]["f_max"]["sampled"]
 
 
 # ----------------------------------------------------- a spike the samples miss: b_min <= 0
