@@ -5,19 +5,20 @@ For ``bounds: certified`` (docs/model-format.md, controller settings): the sampl
 under-estimate a supremum; here an expression is evaluated in interval arithmetic
 (mpmath's interval functions, ``mpmath.libmp.libmpi``, which round every endpoint outward,
 so the enclosure holds for the real numbers and not only for doubles) over a box of its
-symbols, and
-:func:`sup_abs` bisects the box until the largest upper bound of |expr| over the remaining
-boxes is within a tolerance of the best value found at a point, or the box budget
-(:data:`smcgen.budgets.MAX_BOUND_BOXES`) is spent. Either way the returned bound is
-guaranteed: it is the maximum of the upper bounds of the boxes that cover the domain.
+symbols, and :func:`sup_abs` bisects the box until the largest upper bound of |expr| over
+the remaining boxes is within a tolerance of the best value found at a point, or the box
+budget (:data:`smcgen.budgets.MAX_BOUND_BOXES`) is spent. Either way the returned bound is
+guaranteed: it is the maximum of the upper bounds of the boxes that cover the domain. Each
+box's bound is the tighter of the natural enclosure and the mean-value form
+f(m) + ∇f(X)·(X − m).
 
 A sub-expression with no finite enclosure on a box — a division by an interval that
 contains 0, a log or a square root of an interval that reaches below 0, a tan over a
 pole — makes the whole box's bound infinite, so the box is split; where the formula is
 really undefined the bound stays infinite and the caller says so.
 
-In: a SymPy expression, its symbols and a box ``{symbol: (low, high)}``. Out:
-:class:`Enclosure` (``interval``) and :class:`Supremum` (``sup_abs``).
+In: a SymPy expression, its symbols and a box ``{symbol: (low, high)}``. Out: ``(low,
+high)`` doubles (:func:`interval`) and :class:`Supremum` (:func:`sup_abs`).
 
 Examples
 --------
@@ -58,7 +59,8 @@ from mpmath.libmp import (
     to_float,
 )
 
-from smcgen.symbolic import numeric_function
+from smcgen import budgets
+from smcgen.symbolic import expression_size, numeric_function
 
 __all__ = ["interval", "compile_interval", "compile_intervals", "sup_abs", "Supremum"]
 
@@ -339,11 +341,14 @@ def sup_abs(expr, symbols, box, *, max_boxes: int, rtol: float = 1e-3, atol: flo
     # the mean-value form f(m) + ∇f(X)·(X − m) encloses f too, and its overestimate shrinks
     # with the square of the box's width where the natural one's shrinks with the width
     moving = [i for i, (lo, h) in enumerate(zip(lows, highs)) if h > lo]
-    try:                      # f and ∇f in one pass: they share most sub-expressions
-        ev_all = compile_intervals([expr] + [sp.diff(expr, symbols[i]) for i in moving],
-                                   symbols)
-    except ValueError:        # a derivative the interval arithmetic lacks (Heaviside, ...)
-        ev_all = None
+    ev_all = None
+    # differentiating grows the expression about n-fold: within the derived-size budget only
+    if expression_size(expr).nodes * len(moving) <= budgets.MAX_DERIVED_NODES:
+        try:                  # f and ∇f in one pass: they share most sub-expressions
+            ev_all = compile_intervals([expr] + [sp.diff(expr, symbols[i]) for i in moving],
+                                       symbols)
+        except ValueError:    # a derivative the interval arithmetic lacks (Heaviside, ...)
+            pass
 
     def enclosure(lo, hi):
         ivs = [(from_float(a), from_float(b)) for a, b in zip(lo, hi)]
