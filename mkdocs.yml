@@ -1,6 +1,6 @@
 # The documentation site: `make docs` builds it with `mkdocs build --strict` into site/
 # (warnings are errors: a broken link or anchor, an unresolved API reference, a tutorial
-# cell that raises). Decision A-h6 in docs/architecture-decisions.md gives the choices.
+# cell that raises). Decision 85 in docs/architecture-decisions.md gives the choices.
 site_name: smcgen
 site_description: Symbolic-to-C sliding mode controller compiler for chemical processes (Peng 2004)
 docs_dir: docs
