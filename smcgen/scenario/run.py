@@ -281,11 +281,17 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
     baselines = {}
     for i, bname in enumerate(sc.get("compare") or []):
         from smcgen.synthesis.baselines import make_baselines
+        # the output-feedback baselines read the output, whatever the controller measures;
+        # PIDSMC reads the controller's measured states
+        bplant, bmeas = plant, meas
+        if bname != "pidsmc" and measured != ["y"] and model.state_space is not None:
+            bplant = plant_for_scenario(model, sc, ["y"])
+            bmeas = measurement_for(model, sc.get("measurement"), ["y"])
         with scenario_errors(model, name, sc, f"compare[{i}]"):
             made = make_baselines(bname, model, ts, tuple(settings["input_limits"]),
-                                  plant.output_op, plant.input_op)
+                                  bplant.output_op, bplant.input_op)
         for label, base in made.items():
-            bres = run_closed_loop(plant, base, ts, horizon, measurement=meas,
+            bres = run_closed_loop(bplant, base, ts, horizon, measurement=bmeas,
                                    fastest_rate=rate, u_limits=tuple(settings["input_limits"]),
                                    setpoint=float(value), setpoint_at=float(at))
             bmet = _judged(bres, metrics(bres), process, model, name, label, warnings)

@@ -30,3 +30,25 @@ def test_engines_agree_on_a_physical_setpoint_step(tmp_path, name, scenario):
                 1.0, float(np.max(np.abs(b))))
     # and the loop reaches the step (1 % of it), not a setpoint near 0 absolute
     assert abs(runs["runner"].y[-1] - runs["runner"].r[-1]) < 0.01 * step
+
+
+def test_output_baseline_on_a_model_whose_controller_measures_states(tmp_path):
+    """An output-feedback baseline (PI) reads the output, not the first measured state.
+
+    Regression: on tanks_rd3 (the controller measures h1, h2, h3; the output is h3) the
+    PI baseline was handed the vector of measured states and the run failed. The FOPDT
+    below is the linearization's DC gain (1.62 cm per cm³/s) and the sum of its time
+    constants (171 s) split into a lag of 120 s and a dead time of 50 s (the usual FOPDT
+    reading of three lags); a PI tuned on it must bring h3 to the setpoint step."""
+    text = (MODELS / "tanks_rd3.yaml").read_text()
+    text = text.replace("\nsensor_noise:", "\ndesign_model: {transfer_function: "
+                        "{K: 1.62, tau: 120.0, theta: 50.0}}\nsensor_noise:", 1)
+    text = text.replace("  setpoint_step:\n", "  setpoint_step:\n    compare: [pi_blt]\n", 1)
+    path = tmp_path / "tanks_rd3.yaml"
+    path.write_text(text)
+    model = load_model(path)
+    res, _, settings = run_scenario(model, "setpoint_step", tmp_path)
+    (bres, bmet), = settings["baselines"].values()
+    step = float(np.max(np.abs(res.r)))
+    assert np.all(np.isfinite(bres.u))
+    assert abs(bres.y[-1] - bres.r[-1]) < 0.05 * step      # it tracked h3's setpoint
