@@ -6,7 +6,9 @@ Out: :class:`MonteCarloResult` — the drawn plant of every sample, its closed-l
 
 The controller is the model's, synthesized and compiled once and never changed: only the
 plant varies, as it would on the real process. Each sample draws, independently and
-uniformly (NumPy ``default_rng(seed)``, so a run is reproducible):
+uniformly (sample k from child k of NumPy's ``SeedSequence(seed)``, so a run is
+reproducible and a draw is the same whatever the number of samples or of workers,
+:func:`draw_samples`):
 
 - every uncertain parameter over its design range (docs/model-format.md §1, ``uncertain:``) —
   the ranges (3.16)-(3.17) the bounds f_max, b_min are meant to cover;
@@ -114,6 +116,9 @@ class MonteCarloResult:
     # scenario's baselines on the same draws (``MonteCarloSpec.compare``)
     baselines: dict = field(default_factory=dict)
     summary: dict = field(default_factory=dict)
+    # how the run was executed: {"workers": K or None, "scheduler": address or None,
+    # "chunks": count}; not in ``summary``, which is the same however it ran
+    execution: dict = field(default_factory=dict)
 
 
 def default_scenario(model) -> str:
@@ -461,11 +466,126 @@ def _classify(res, met) -> tuple[bool, bool]:
     return bool(out_ok and whole), diverged
 
 
+#: With ``workers=None``, at least this many draws per worker process (a worker's start —
+#: Python, NumPy, loading the compiled library — costs about as much as 64 draws of ch. 3).
+AUTO_MIN_DRAWS = 64
+
+
+def draw_samples(seed: int, indices, lows: np.ndarray, highs: np.ndarray):
+    """(draws, noise seeds) of the draws ``indices`` of a run with ``seed``.
+
+    Draw k uses only child k of ``SeedSequence(seed)`` (NumPy's ``spawn``; built directly
+    with ``spawn_key=(k,)``, which is what ``SeedSequence(seed).spawn(n)[k]`` is): the
+    uniform box point first, then its noise seed. A draw therefore depends on (seed, k)
+    only, not on the number of samples, the chunking or the worker that ran it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> a, _ = draw_samples(3, range(4), np.zeros(2), np.ones(2))
+    >>> b, _ = draw_samples(3, [2, 3], np.zeros(2), np.ones(2))
+    >>> bool(np.array_equal(a[2:], b))
+    True
+    """
+    indices = list(indices)
+    draws = np.empty((len(indices), len(lows)))
+    seeds = np.empty(len(indices), np.int64)
+    width = highs - lows
+    for row, k in enumerate(indices):
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(int(k),)))
+        draws[row] = lows + width * rng.random(len(lows))
+        seeds[row] = rng.integers(0, 2 ** 31 - 1)
+    return draws, seeds
+
+
+def _new_store(n):
+    return {"metrics": {key: np.full(n, np.nan) for key in METRICS},
+            "settled": np.zeros(n, bool), "diverged": np.zeros(n, bool)}
+
+
+def _record(plan, store, k, res):
+    met = plan.metrics(res)
+    store["settled"][k], store["diverged"][k] = _classify(res, met)
+    for key in METRICS:
+        v = met.get(key)
+        store["metrics"][key][k] = np.nan if v is None else float(v)
+    return met
+
+
+def chunk_run(state, chunk, progress: Callable | None = None) -> dict:
+    """Simulate the draws ``chunk`` (indices) of a run: their draws, metrics, settled and
+    diverged flags, status bits, decimated outputs and baselines' outcomes, row by row.
+
+    ``state`` is ``(plan, idx, seed)`` — the run's plan, the kept trajectory points, the
+    seed — from :func:`chunk_setup` in a worker process or the run's own plan in-process.
+    ``progress(k)`` is called after each draw with the number of draws of the chunk done.
+    """
+    plan, idx, seed = state
+    m = len(chunk)
+    draws, noise_seeds = draw_samples(seed, chunk, plan.lows, plan.highs)
+    base_meas = dict(plan.measurement or {})
+    noisy = bool(base_meas.get("noise_std"))
+    own = _new_store(m)
+    base = {label: _new_store(m) for label in plan.baselines}
+    flags = np.zeros(m, np.int64)
+    ys = None
+    with np.errstate(all="ignore"):
+        for row in range(m):
+            meas = ({**base_meas, "seed": int(noise_seeds[row])} if noisy
+                    else plan.measurement)
+            res = plan.run(draws[row], meas)
+            met = _record(plan, own, row, res)
+            flags[row] = int(met.get("status_flags", 0))
+            y = _decimate(res, idx)[0]
+            if ys is None:
+                ys = np.full((m, len(idx), y.shape[1]), np.nan, dtype=np.float32)
+            ys[row] = y
+            if base:
+                for label, bres in plan.run_baselines(draws[row], meas).items():
+                    _record(plan, base[label], row, bres)
+            if progress is not None:
+                progress(row + 1)
+    return {"indices": list(chunk), "draws": draws, "own": own, "baselines": base,
+            "flags": flags, "ys": ys}
+
+
+def chunk_setup(payload: bytes, local_dir) -> tuple:
+    """The state :func:`chunk_run` needs, built once in a worker process from the run's
+    payload (model, scenario, spec, build folder, kept points): the controller and
+    runner are loaded from the run's build folder, or — on a cluster worker that does
+    not have that folder — compiled into ``local_dir``/smcgen-build."""
+    import pickle
+    from pathlib import Path
+    model, name, spec, out_dir, idx = pickle.loads(payload)
+    if local_dir is not None and not Path(out_dir).is_dir():
+        out_dir = Path(local_dir) / "smcgen-build"
+    return _Plan(model, name, spec, out_dir), idx, spec.seed
+
+
+def _workers_for(workers, scheduler, n) -> int:
+    from smcgen.scenario.parallel import available_cores
+    if scheduler is not None:
+        if workers is not None:
+            raise ModelError("give workers or a scheduler, not both: a scheduler's cluster "
+                             "has its own workers")
+        return 0
+    if workers is None:
+        return max(1, min(available_cores(), n // AUTO_MIN_DRAWS))
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ModelError(f"workers = {workers!r}: give a whole number >= 1")
+    return min(workers, n)
+
+
 def run_montecarlo(model, scenario: str | None = None, spec: MonteCarloSpec | None = None,
-                   out_dir="build", progress: Callable | None = None) -> MonteCarloResult:
+                   out_dir="build", progress: Callable | None = None, *,
+                   workers: int | None = None, scheduler: str | None = None
+                   ) -> MonteCarloResult:
     """Draw ``spec.samples`` plants around ``scenario`` and simulate each (see module).
 
-    The controller is synthesized and compiled once; only the plant is drawn.
+    The controller is synthesized and compiled once; only the plant is drawn. Draw k
+    depends only on (``spec.seed``, k), so the result — every per-sample array and the
+    summary — is the same bit for bit whatever ``workers`` or ``scheduler`` ran it
+    (on one machine; docs/montecarlo.md).
 
     Parameters
     ----------
@@ -479,22 +599,32 @@ def run_montecarlo(model, scenario: str | None = None, spec: MonteCarloSpec | No
     out_dir : str or pathlib.Path, default "build"
         The build folder of the compiled controller and runner.
     progress : callable, optional
-        Called as ``progress(k)`` after every sample with the number done.
+        Called as ``progress(k)`` with the number of samples done, after every chunk.
+    workers : int, optional
+        Local worker processes; 1 runs in this process. Default: the cores this process
+        may use, but at most one per :data:`AUTO_MIN_DRAWS` samples.
+    scheduler : str, optional
+        Address of a Dask distributed scheduler (``tcp://host:8786``) whose workers run
+        the draws (``pip install 'smcgen[distributed]'``); not with ``workers``.
 
     Returns
     -------
     MonteCarloResult
         The draws, per-sample metrics, settled and diverged flags, status bits, the
         decimated trajectories and ``summary``, the object ``smcgen montecarlo --json``
-        prints (docs/model-format.md §9; docs/json-outputs.md).
+        prints (docs/model-format.md §9; docs/json-outputs.md); ``execution`` says how
+        it ran (not part of the summary).
 
     Raises
     ------
     ModelError
-        No such scenario, an open-loop scenario, no scenario at all, or a transfer
-        function whose default spread (``controller.delta`` >= 1) must be given.
+        No such scenario, an open-loop scenario, no scenario at all, a transfer
+        function whose default spread (``controller.delta`` >= 1) must be given, or
+        invalid ``workers``.
     SynthesisError
         The model has no controller section.
+    smcgen.scenario.parallel.ClusterError
+        ``scheduler`` given, but Dask distributed is not installed or nothing answers.
 
     Examples
     --------
@@ -519,47 +649,46 @@ def run_montecarlo(model, scenario: str | None = None, spec: MonteCarloSpec | No
     if model.scenarios[name].get("open_loop"):
         raise ModelError(f"scenario '{name}' is open loop; Monte Carlo tests a controller, "
                          "choose a closed-loop scenario", None, model.source)
-    plan = _Plan(model, name, spec, out_dir)
-    rng = np.random.default_rng(spec.seed)
     n = spec.samples
-    draws = plan.lows + (plan.highs - plan.lows) * rng.random((n, len(plan.names)))
-    noise_seeds = rng.integers(0, 2 ** 31 - 1, size=n)
-    base_meas = dict(plan.measurement or {})
-    noisy = bool(base_meas.get("noise_std"))
+    k_workers = _workers_for(workers, scheduler, n)
+    plan = _Plan(model, name, spec, out_dir)
 
     nominal = plan.run(plan.nominal_draw, plan.measurement)
     n_steps = len(nominal.t)
     idx = np.unique(np.linspace(0, n_steps - 1, min(TRAJECTORY_POINTS, n_steps)).astype(int))
     y_nom, r_nom = _decimate(nominal, idx)
+
+    from smcgen.scenario.parallel import chunked, default_chunk, map_chunks, payload_bytes
+    if k_workers == 1:
+        # one chunk of every draw, in this process: progress after every draw
+        chunks = [list(range(n))]
+        parts = [chunk_run((plan, idx, spec.seed), chunks[0], progress)]
+    else:
+        chunks = chunked(range(n), default_chunk(n, k_workers or 2))
+        from pathlib import Path
+        payload = payload_bytes((model, name, spec, str(Path(out_dir).resolve()), idx))
+        parts = map_chunks(chunk_setup, chunk_run, payload, chunks, workers=k_workers,
+                           scheduler=scheduler, progress=progress)
+
+    draws = np.empty((n, len(plan.names)))
     flags = np.zeros(n, np.int64)
     ys = np.full((n, len(idx), y_nom.shape[1]), np.nan, dtype=np.float32)
+    own = _new_store(n)
+    base = {label: _new_store(n) for label in plan.baselines}
 
-    def new_store():
-        return {"metrics": {key: np.full(n, np.nan) for key in METRICS},
-                "settled": np.zeros(n, bool), "diverged": np.zeros(n, bool)}
-    own = new_store()
-    base = {label: new_store() for label in plan.baselines}
-
-    def record(store, k, res):
-        met = plan.metrics(res)
-        store["settled"][k], store["diverged"][k] = _classify(res, met)
+    def put(store, rows, part):
         for key in METRICS:
-            v = met.get(key)
-            store["metrics"][key][k] = np.nan if v is None else float(v)
-        return met
-
-    with np.errstate(all="ignore"):
-        for k in range(n):
-            meas = ({**base_meas, "seed": int(noise_seeds[k])} if noisy else plan.measurement)
-            res = plan.run(draws[k], meas)
-            met = record(own, k, res)
-            flags[k] = int(met.get("status_flags", 0))
-            ys[k] = _decimate(res, idx)[0]
-            if base:
-                for label, bres in plan.run_baselines(draws[k], meas).items():
-                    record(base[label], k, bres)
-            if progress is not None:
-                progress(k + 1)
+            store["metrics"][key][rows] = part["metrics"][key]
+        store["settled"][rows] = part["settled"]
+        store["diverged"][rows] = part["diverged"]
+    for part in parts:
+        rows = np.asarray(part["indices"], int)
+        draws[rows] = part["draws"]
+        flags[rows] = part["flags"]
+        ys[rows] = part["ys"]
+        put(own, rows, part["own"])
+        for label in base:
+            put(base[label], rows, part["baselines"][label])
     sc = model.scenarios[name]
     result = MonteCarloResult(
         model=model.name, title=model.title, scenario=name, figure=sc.get("figure"),
@@ -569,7 +698,9 @@ def run_montecarlo(model, scenario: str | None = None, spec: MonteCarloSpec | No
         diverged=own["diverged"],
         flags=flags, t=np.asarray(nominal.t)[idx], y=ys, y_nominal=y_nom, r=r_nom,
         engine=plan.engine, hold_operating_point=bool(plan.sc.get("hold_operating_point")),
-        baselines=base)
+        baselines=base,
+        execution={"workers": k_workers or None, "scheduler": scheduler,
+                   "chunks": len(chunks)})
     return replace(result, summary=summarize(result))
 
 
