@@ -78,6 +78,14 @@ def _parser() -> argparse.ArgumentParser:
                    help="also run the scenario's baselines (its compare: list) on the same "
                         "draws, side by side (Python plant loop: slower)")
     m.add_argument("--out", help="report folder (default: reports/NAME/montecarlo)")
+    where = m.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=_whole(1, 4096), metavar="K",
+                       help="worker processes on this machine (default: its cores, at most "
+                            "one per 64 samples); the result is the same for any K")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run the draws on the Dask cluster of this scheduler "
+                            "(tcp://host:8786; pip install 'smcgen[distributed]', "
+                            "docs/montecarlo.md)")
     m.add_argument("--json", action="store_true", help="print the summary as JSON")
     m.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     m.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
@@ -137,6 +145,7 @@ def _montecarlo(args) -> int:
 
     from smcgen.pipeline import load_model
     from smcgen.scenario import MonteCarloSpec, run_montecarlo
+    from smcgen.scenario.parallel import ClusterError
     from smcgen.sim.mc_report import percent, write_montecarlo_report
     model = load_model(args.model)
     if not model.scenarios:
@@ -151,7 +160,10 @@ def _montecarlo(args) -> int:
                disable=True if args.no_progress else None)
     try:
         res = run_montecarlo(model, args.scenario, spec, out / "build",
-                             progress=lambda k: bar.update(1))
+                             progress=lambda k: bar.update(k - bar.n),
+                             workers=args.workers, scheduler=args.scheduler)
+    except ClusterError as exc:
+        raise _UsageError(str(exc)) from None      # a cluster that is not there: exit 2
     finally:
         bar.close()
     files = write_montecarlo_report(res, out)

@@ -651,6 +651,19 @@ def run_montecarlo(model, scenario: str | None = None, spec: MonteCarloSpec | No
                          "choose a closed-loop scenario", None, model.source)
     n = spec.samples
     k_workers = _workers_for(workers, scheduler, n)
+    client = None
+    if scheduler is not None:
+        from smcgen.scenario.parallel import connect
+        client = connect(scheduler)              # an absent cluster fails before any build
+    try:
+        return _run(model, name, spec, out_dir, progress, k_workers, client, scheduler)
+    finally:
+        if client is not None:
+            client.close()
+
+
+def _run(model, name, spec, out_dir, progress, k_workers, client, scheduler):
+    n = spec.samples
     plan = _Plan(model, name, spec, out_dir)
 
     nominal = plan.run(plan.nominal_draw, plan.measurement)
@@ -658,17 +671,17 @@ def run_montecarlo(model, scenario: str | None = None, spec: MonteCarloSpec | No
     idx = np.unique(np.linspace(0, n_steps - 1, min(TRAJECTORY_POINTS, n_steps)).astype(int))
     y_nom, r_nom = _decimate(nominal, idx)
 
-    from smcgen.scenario.parallel import chunked, default_chunk, map_chunks, payload_bytes
     if k_workers == 1:
-        # one chunk of every draw, in this process: progress after every draw
-        chunks = [list(range(n))]
-        parts = [chunk_run((plan, idx, spec.seed), chunks[0], progress)]
+        # every draw in this process: progress after every draw
+        parts = [chunk_run((plan, idx, spec.seed), list(range(n)), progress)]
     else:
-        chunks = chunked(range(n), default_chunk(n, k_workers or 2))
         from pathlib import Path
+
+        from smcgen.scenario.parallel import map_chunks, payload_bytes
         payload = payload_bytes((model, name, spec, str(Path(out_dir).resolve()), idx))
-        parts = map_chunks(chunk_setup, chunk_run, payload, chunks, workers=k_workers,
-                           scheduler=scheduler, progress=progress)
+        pairs = map_chunks(chunk_setup, chunk_run, payload, range(n), workers=k_workers,
+                           client=client, progress=progress)
+        parts = [part for _, part in pairs]
 
     draws = np.empty((n, len(plan.names)))
     flags = np.zeros(n, np.int64)
@@ -700,7 +713,7 @@ def run_montecarlo(model, scenario: str | None = None, spec: MonteCarloSpec | No
         engine=plan.engine, hold_operating_point=bool(plan.sc.get("hold_operating_point")),
         baselines=base,
         execution={"workers": k_workers or None, "scheduler": scheduler,
-                   "chunks": len(chunks)})
+                   "chunks": len(parts)})
     return replace(result, summary=summarize(result))
 
 

@@ -1,8 +1,9 @@
 """Chunks of independent work over local worker processes or a Dask distributed cluster.
 
 In: a ``setup(payload, local_dir)`` function run once per worker process, a
-``work(state, chunk)`` function run per chunk, a picklable ``payload`` and the chunks.
-Out: ``work``'s results, in the order of the chunks whatever order they finished in.
+``work(state, chunk)`` function run per chunk, a picklable ``payload`` and the items.
+Out: ``(chunk, result)`` pairs, in the order of the items whatever order they finished
+in; the items are cut into chunks of :func:`default_chunk` for the number of workers.
 
 This module knows nothing about what is computed; :mod:`smcgen.scenario.montecarlo`
 gives it the draws of a run (docs/montecarlo.md). ``setup`` and ``work`` must be
@@ -107,10 +108,10 @@ def _run_dask(setup, work, payload, key, chunk):
     return work(_state_of(setup, payload, key, local), chunk)
 
 
-def map_chunks(setup: Callable, work: Callable, payload: bytes, chunks: list, *,
-               workers: int = 1, scheduler: str | None = None,
-               progress: Callable | None = None) -> list:
-    """``[work(setup(payload, local_dir), c) for c in chunks]``, spread over processes.
+def map_chunks(setup: Callable, work: Callable, payload: bytes, items: Sequence, *,
+               workers: int = 1, client=None, progress: Callable | None = None) -> list:
+    """``[(c, work(setup(payload, local_dir), c)) for c in chunks of items]``, spread
+    over processes.
 
     Parameters
     ----------
@@ -120,20 +121,19 @@ def map_chunks(setup: Callable, work: Callable, payload: bytes, chunks: list, *,
         cluster.
     payload : bytes
         What ``setup`` needs, sent once per worker.
-    chunks : list
-        Picklable pieces of work (lists of indices).
+    items : sequence
+        Picklable items (indices), cut into consecutive chunks (lists).
     workers : int, default 1
-        Local worker processes (ignored with ``scheduler``); 1 runs in this process.
-    scheduler : str, optional
-        Address of a Dask scheduler (``tcp://host:8786``): run the chunks on its workers.
+        Local worker processes (ignored with ``client``); 1 runs in this process.
+    client : distributed.Client, optional
+        A client of a Dask cluster (:func:`connect`): run the chunks on its workers.
     progress : callable, optional
         Called with the number of items (``len`` of the chunks) finished so far.
 
     Raises
     ------
     ClusterError
-        ``scheduler`` given but ``distributed`` is not installed, or the scheduler did not
-        answer within :data:`CONNECT_TIMEOUT` seconds.
+        The cluster has no worker.
 
     Examples
     --------
@@ -142,13 +142,14 @@ def map_chunks(setup: Callable, work: Callable, payload: bytes, chunks: list, *,
     [[0, 1], [2, 3], [4]]
     """
     key = hashlib.sha256(payload).hexdigest()
-    if scheduler is not None:
-        return _map_dask(setup, work, payload, key, chunks, scheduler, progress)
+    if client is not None:
+        return _map_dask(setup, work, payload, key, items, client, progress)
+    chunks = chunked(items, default_chunk(len(items), workers))
     if workers <= 1 or len(chunks) <= 1:
         state = _state_of(setup, payload, key, None)
         out, done = [], 0
         for c in chunks:
-            out.append(work(state, c))
+            out.append((c, work(state, c)))
             done += len(c)
             if progress is not None:
                 progress(done)
@@ -174,7 +175,7 @@ def _map_local(setup, work, payload, key, chunks, workers, progress):
             finished, _ = wait(pending, return_when=FIRST_COMPLETED)
             for f in finished:
                 i = pending.pop(f)
-                out[i] = f.result()
+                out[i] = (chunks[i], f.result())
                 done += len(chunks[i])
                 if progress is not None:
                     progress(done)
@@ -201,31 +202,32 @@ def connect(scheduler: str):
                            "tcp://HOST:8786' (docs/montecarlo.md)") from None
 
 
-def _map_dask(setup, work, payload, key, chunks, scheduler, progress):
+def _map_dask(setup, work, payload, key, items, client, progress):
     from distributed import as_completed
-    client = connect(scheduler)
+    if not client.scheduler_info().get("workers"):
+        try:
+            client.wait_for_workers(1, timeout=CONNECT_TIMEOUT * 6)
+        except TimeoutError:
+            raise ClusterError(f"the Dask scheduler at {client.scheduler.address} has no "
+                               "worker; start one with 'dask worker ADDRESS'") from None
+    n_workers = len(client.scheduler_info().get("workers", ())) or 1
+    chunks = chunked(items, default_chunk(len(items), n_workers))
+    data = client.scatter(payload, broadcast=True, hash=False)
+    futures = [client.submit(_run_dask, setup, work, data, key, c, pure=False)
+               for c in chunks]
+    index = {f.key: i for i, f in enumerate(futures)}
+    out: list = [None] * len(chunks)
+    done = 0
     try:
-        if not client.scheduler_info().get("workers"):
-            try:
-                client.wait_for_workers(1, timeout=CONNECT_TIMEOUT * 6)
-            except TimeoutError:
-                raise ClusterError(f"the Dask scheduler at {scheduler} has no worker; start "
-                                   f"one with 'dask worker {scheduler}'") from None
-        data = client.scatter(payload, broadcast=True, hash=False)
-        futures = [client.submit(_run_dask, setup, work, data, key, c, pure=False)
-                   for c in chunks]
-        index = {f.key: i for i, f in enumerate(futures)}
-        out: list = [None] * len(chunks)
-        done = 0
-        for f in as_completed(futures):
+        for f in as_completed(futures, loop=client.loop):
             i = index[f.key]
-            out[i] = f.result()
+            out[i] = (chunks[i], f.result())
             done += len(chunks[i])
             if progress is not None:
                 progress(done)
-        return out
     finally:
-        client.close()
+        client.cancel(futures)       # an error or Ctrl-C: the cluster stops the rest
+    return out
 
 
 def default_chunk(samples: int, workers: int) -> int:
