@@ -679,8 +679,10 @@ def _run(model, name, spec, out_dir, progress, k_workers, client, scheduler):
 
         from smcgen.scenario.parallel import map_chunks, payload_bytes
         payload = payload_bytes((model, name, spec, str(Path(out_dir).resolve()), idx))
+        # locally, this process (plan built) is one of the workers
         pairs = map_chunks(chunk_setup, chunk_run, payload, range(n), workers=k_workers,
-                           client=client, progress=progress)
+                           client=client, progress=progress,
+                           local_state=(plan, idx, spec.seed) if client is None else None)
         parts = [part for _, part in pairs]
 
     draws = np.empty((n, len(plan.names)))

@@ -109,7 +109,8 @@ def _run_dask(setup, work, payload, key, chunk):
 
 
 def map_chunks(setup: Callable, work: Callable, payload: bytes, items: Sequence, *,
-               workers: int = 1, client=None, progress: Callable | None = None) -> list:
+               workers: int = 1, client=None, local_state=None,
+               progress: Callable | None = None) -> list:
     """``[(c, work(setup(payload, local_dir), c)) for c in chunks of items]``, spread
     over processes.
 
@@ -124,7 +125,12 @@ def map_chunks(setup: Callable, work: Callable, payload: bytes, items: Sequence,
     items : sequence
         Picklable items (indices), cut into consecutive chunks (lists).
     workers : int, default 1
-        Local worker processes (ignored with ``client``); 1 runs in this process.
+        Local processes (ignored with ``client``); 1 runs in this process.
+    local_state : optional
+        ``setup``'s state already built in this process. Then this process is one of the
+        ``workers``: it starts on the last chunks at once while ``workers - 1`` worker
+        processes start (about a second each) and take the first ones, so that no core
+        waits for a worker to start.
     client : distributed.Client, optional
         A client of a Dask cluster (:func:`connect`): run the chunks on its workers.
     progress : callable, optional
@@ -146,7 +152,8 @@ def map_chunks(setup: Callable, work: Callable, payload: bytes, items: Sequence,
         return _map_dask(setup, work, payload, key, items, client, progress)
     chunks = chunked(items, default_chunk(len(items), workers))
     if workers <= 1 or len(chunks) <= 1:
-        state = _state_of(setup, payload, key, None)
+        state = local_state if local_state is not None else _state_of(setup, payload,
+                                                                       key, None)
         out, done = [], 0
         for c in chunks:
             out.append((c, work(state, c)))
@@ -154,7 +161,7 @@ def map_chunks(setup: Callable, work: Callable, payload: bytes, items: Sequence,
             if progress is not None:
                 progress(done)
         return out
-    return _map_local(setup, work, payload, key, chunks, workers, progress)
+    return _map_local(setup, work, payload, key, chunks, workers, local_state, progress)
 
 
 def _context():
@@ -163,22 +170,38 @@ def _context():
     return mp.get_context("forkserver" if "forkserver" in methods else "spawn")
 
 
-def _map_local(setup, work, payload, key, chunks, workers, progress):
+def _map_local(setup, work, payload, key, chunks, workers, local_state, progress):
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     out: list = [None] * len(chunks)
     done = 0
-    ex = ProcessPoolExecutor(max_workers=min(workers, len(chunks)), mp_context=_context(),
+    pool = workers - 1 if local_state is not None else workers
+    ex = ProcessPoolExecutor(max_workers=min(pool, len(chunks)), mp_context=_context(),
                              initializer=_init_local, initargs=(setup, payload, key))
     try:
-        pending = {ex.submit(_run_local, work, key, c): i for i, c in enumerate(chunks)}
+        futures = [ex.submit(_run_local, work, key, c) for c in chunks]
+        pending = {f: i for i, f in enumerate(futures)}
+        back = len(futures) - 1 if local_state is not None else -1
         while pending:
-            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for f in finished:
+            for f in [f for f in pending if f.done()]:
                 i = pending.pop(f)
                 out[i] = (chunks[i], f.result())
                 done += len(chunks[i])
                 if progress is not None:
                     progress(done)
+            # this process takes the last chunk no worker has started; the pool takes
+            # chunks first to last, so once one has started, all before it have too
+            if back >= 0 and futures[back].cancel():
+                i = back
+                back -= 1
+                pending.pop(futures[i])
+                out[i] = (chunks[i], work(local_state, chunks[i]))
+                done += len(chunks[i])
+                if progress is not None:
+                    progress(done)
+                continue
+            back = -1
+            if pending:
+                wait(pending, return_when=FIRST_COMPLETED)
     finally:
         # on an error or Ctrl-C: drop the chunks not started, do not wait for them
         ex.shutdown(wait=True, cancel_futures=True)
@@ -231,5 +254,6 @@ def _map_dask(setup, work, payload, key, items, client, progress):
 
 
 def default_chunk(samples: int, workers: int) -> int:
-    """Chunk size: about eight chunks per worker (balance, progress), at most 256 draws."""
-    return max(1, min(256, math.ceil(samples / (8 * max(1, workers)))))
+    """Chunk size: about sixteen chunks per worker (balance at the end, progress), at most
+    128 items."""
+    return max(1, min(128, math.ceil(samples / (16 * max(1, workers)))))
