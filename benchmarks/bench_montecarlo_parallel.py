@@ -2,7 +2,7 @@
 
     python benchmarks/bench_montecarlo_parallel.py [--samples N] [--quick]
 
-Runs the same ch. 3 nominal draws (default 2000) in one process (``workers=1``), with two
+Runs the same ch. 3 nominal draws (default 5000) in one process (``workers=1``), with two
 local worker processes (``workers=2``) and on a Dask ``LocalCluster`` of two single-thread
 worker processes, checks that the three summaries and IAE arrays are identical, and prints
 the wall time, draws per second (in all and per worker), the ratio to one process, and
@@ -37,7 +37,7 @@ def _noop(x):
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--samples", type=int, default=2000, help="draws per run (default 2000)")
+    ap.add_argument("--samples", type=int, default=5000, help="draws per run (default 5000)")
     ap.add_argument("--quick", action="store_true", help="200 draws (smoke run)")
     args = ap.parse_args()
     n = 200 if args.quick else args.samples

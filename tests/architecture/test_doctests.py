@@ -10,7 +10,8 @@ MODULES = ["smcgen", "smcgen.errors", "smcgen.symbolic", "smcgen.model.expr",
            "smcgen.model.yamlsafe", "smcgen.model.schema", "smcgen.model.loader",
            "smcgen.analysis.lie", "smcgen.analysis.linear", "smcgen.analysis.tf",
            "smcgen.synthesis.observer", "smcgen.synthesis.integrate", "smcgen.scenario.run",
-           "smcgen.pipeline", "smcgen.runtime.loader", "smcgen.scenario.montecarlo"]
+           "smcgen.pipeline", "smcgen.runtime.loader", "smcgen.scenario.montecarlo",
+           "smcgen.scenario.parallel"]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -13,8 +13,7 @@ from conftest import MODELS
 from smcgen.cli import main
 from smcgen.errors import ModelError
 from smcgen.pipeline import load_model
-from smcgen.scenario.montecarlo import (MonteCarloSpec, chunk_setup, draw_samples,
-                                        run_montecarlo)
+from smcgen.scenario.montecarlo import MonteCarloSpec, chunk_setup, draw_samples, run_montecarlo
 from smcgen.scenario.parallel import chunked, payload_bytes
 
 SPEC = MonteCarloSpec(samples=16, seed=7)
