@@ -81,7 +81,7 @@ def _parser() -> argparse.ArgumentParser:
     where = m.add_mutually_exclusive_group()
     where.add_argument("--workers", type=_whole(1, 4096), metavar="K",
                        help="worker processes on this machine (default: its cores, at most "
-                            "one per 64 samples); the result is the same for any K")
+                            "one per 256 samples); the result is the same for any K")
     where.add_argument("--scheduler", metavar="ADDRESS",
                        help="run the draws on the Dask cluster of this scheduler "
                             "(tcp://host:8786; pip install 'smcgen[distributed]', "

@@ -466,9 +466,11 @@ def _classify(res, met) -> tuple[bool, bool]:
     return bool(out_ok and whole), diverged
 
 
-#: With ``workers=None``, at least this many draws per worker process (a worker's start —
-#: Python, NumPy, loading the compiled library — costs about as much as 64 draws of ch. 3).
-AUTO_MIN_DRAWS = 64
+#: With ``workers=None``, at least this many draws per process. A worker's start (Python,
+#: NumPy, SymPy, the synthesis that checks the build cache, loading the library) takes about
+#: 1 s of CPU, some 500 ch. 3 draws (~2 ms each) or a few dozen of a heavy model; with the
+#: calling process working meanwhile, two processes break even near 2 x 256 ch. 3 draws.
+AUTO_MIN_DRAWS = 256
 
 
 def draw_samples(seed: int, indices, lows: np.ndarray, highs: np.ndarray):
