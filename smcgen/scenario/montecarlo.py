@@ -44,6 +44,11 @@ Engines: every plant runs in the compiled scenario runner (plant and generated c
 in one C call per sample) except a SISO transfer function of another order than the
 model's, which runs the compiled step in the
 Python loop with the exact transfer-function plant.
+
+Execution: the draws run in chunks of indices (:func:`chunk_run`) in this process, over
+local worker processes or on a Dask cluster (:mod:`smcgen.scenario.parallel`,
+docs/montecarlo.md); each worker builds the run's plan once (:func:`chunk_setup`) and the
+chunks are put back at their indices, so the result does not depend on where they ran.
 """
 from __future__ import annotations
 
