@@ -28,14 +28,14 @@ __all__ = ["generate_runner", "generate_matrix_runner", "MAX_DISTURBANCES"]
 MAX_DISTURBANCES = 16
 
 
-def _measurement(law: ControllerLaw, n: int) -> dict:
+def _measurement(law: ControllerLaw, n: int, name: str) -> dict:
     """How the runner forms y and sends a setpoint: measured states (nonlinear schemes)
     or the process output H(X_op) + h(x) with setpoint steps (linear schemes, "y")."""
     if list(law.measured) == ["y"]:
         yop = _f(law.constants["YOP"])
         return {"MEASURE_DECL": f"#define YOP {yop}",
                 "MEASURE": "        y[0] = YOP + output(x, p) + ypert[k];",
-                "SETPOINT": f"{law.name}_set_setpoint(&s, YOP + sp_value);"}
+                "SETPOINT": f"{name}_set_setpoint(&s, YOP + sp_value);"}
     xop = ", ".join(_f(v) for v in law.arrays["XOP"])
     idx = ", ".join(str(int(v)) for v in law.arrays["MEAS_IDX"])
     tracks = get_scheme(law.scheme).tracks_setpoint
@@ -46,13 +46,19 @@ def _measurement(law: ControllerLaw, n: int) -> dict:
                                if tracks else ""),
             "MEASURE": "        for (i = 0; i < NY; ++i)\n"
                        "            y[i] = XOP[MEAS_IDX[i]] + x[MEAS_IDX[i]] + ypert[k * NY + i];",
-            "SETPOINT": (f"{law.name}_set_setpoint(&s, YOUT_OP + sp_value);" if tracks else
+            "SETPOINT": (f"{name}_set_setpoint(&s, YOUT_OP + sp_value);" if tracks else
                          "/* a regulator: no setpoint (run_scenario refuses one) */")}
 
 
-def generate_runner(law: ControllerLaw, pm) -> dict:
-    """{file name: bytes} of the runner sources for ``law`` and plant ``pm``."""
-    name = law.name
+def generate_runner(law: ControllerLaw, pm, controller: str | None = None) -> dict:
+    """{file name: bytes} of the runner sources for ``law`` and plant ``pm``.
+
+    ``controller``: the C name of another controller with the generated controllers'
+    calling convention (a baseline of :mod:`smcgen.codegen.baselines`) that the runner
+    drives instead of ``law``'s (measurement and setpoint as for ``law``); the runner is
+    then ``CONTROLLER_simulate`` in ``CONTROLLER_sim.c``.
+    """
+    name = law.name if controller is None else controller
     n = len(pm.x)
     X = ca.SX.sym("x", n)
     U = ca.SX.sym("u")
@@ -81,20 +87,22 @@ def generate_runner(law: ControllerLaw, pm) -> dict:
     subst = {"NAME": name, "VERSION": __version__, "NX": n,
              "NY": law.int_constants["NY"], "NP": max(len(pm.params), 1),
              "UOP": _f(law.constants["UOP"]),
-             **_measurement(law, n),
+             **_measurement(law, n, name),
              "MAX_DIST": MAX_DISTURBANCES, "MAX_CUTS": MAX_DISTURBANCES + 4,
              # the adaptive gain k^ of the ch. 3/4 law (smc_nfc has none), as closed_loop.py
-             "GAIN": "s.k_hat[0]" if any(f.name == "k_hat" for f in law.state_fields)
-             else "0.0",
-             "OBS_STATE": "s.xo[i]" if any(f.name == "xo" for f in law.state_fields)
-             else "0.0",
+             "GAIN": "s.k_hat[0]" if controller is not None or any(
+                 f.name == "k_hat" for f in law.state_fields) else "0.0",
+             "OBS_STATE": "s.xo[i]" if controller is None and any(
+                 f.name == "xo" for f in law.state_fields) else "0.0",
              **sizes}
     source = _template("sim_runner.c.tmpl").substitute(subst)
     return {f"{name}_sim.c": source.encode(), f"{name}_plant_casadi.inc": plant_c}
 
 
-def generate_matrix_runner(law: ControllerLaw) -> dict:
+def generate_matrix_runner(law: ControllerLaw, controller: str | None = None) -> dict:
     """{file name: bytes} of the runner of an n×n transfer-matrix model (FOPDT elements,
-    exact piecewise integration; the elements are run-time arguments)."""
-    subst = {"NAME": law.name, "VERSION": __version__, "N": int(law.int_constants["NY"])}
-    return {f"{law.name}_sim.c": _template("matrix_runner.c.tmpl").substitute(subst).encode()}
+    exact piecewise integration; the elements are run-time arguments), driving ``law``'s
+    controller or the one named ``controller`` (see :func:`generate_runner`)."""
+    name = law.name if controller is None else controller
+    subst = {"NAME": name, "VERSION": __version__, "N": int(law.int_constants["NY"])}
+    return {f"{name}_sim.c": _template("matrix_runner.c.tmpl").substitute(subst).encode()}

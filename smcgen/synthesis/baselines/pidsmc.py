@@ -56,8 +56,13 @@ class PidSmc:
                 "scenario's compare list")
         s_expr = sp.Add(*[ci * e for ci, e in zip(c, xi[:rho])])
         fb = sp.Add(*[c[i] * xi[i + 1] for i in range(rho - 1)]) if rho > 1 else sp.S.Zero
-        self._f = sp.lambdify([x], [s_expr, fb, sp.sympify(nf.a).xreplace(nominal),
-                                    sp.sympify(nf.b).xreplace(nominal)], "math")
+        exprs = [s_expr, fb, sp.sympify(nf.a).xreplace(nominal),
+                 sp.sympify(nf.b).xreplace(nominal)]
+        self._f = sp.lambdify([x], exprs, "math")
+        #: (states, [s, fb, a, b]) and the observer's RK4Function (or None): what the C of
+        #: smcgen.codegen.baselines evaluates through CasADi
+        self.c_law = (tuple(x), tuple(exprs))
+        self.c_observer = law.functions.get("obs")
         self.kp0, self.ki0, self.kd = float(cfg["Kp"]), float(cfg["Ki"]), float(cfg["Kd"])
         self.g1 = self.g2 = float(gamma)
         self.ts = float(law.constants["TS"])
@@ -70,7 +75,7 @@ class PidSmc:
             ob = law.functions["obs"]
             self._obs = sp.lambdify([x, law.u, list(ob.extra)], list(ob.rhs), "math")
             self._h, self._steps = float(ob.h), int(ob.steps)
-        self._xo0 = list(law.arrays["XO0"])
+        self.xo0 = list(law.arrays["XO0"])
         self.reset()
 
     def reset(self):
@@ -78,7 +83,7 @@ class PidSmc:
         self.si = 0.0
         self.s_prev = None
         self.u_last = 0.0
-        self.xo = list(self._xo0)
+        self.xo = list(self.xo0)
         self.status = 0
         self.state = {"delta": 0.0, "k_hat": 0.0}
 

@@ -1,0 +1,205 @@
+"""The baselines in the compiled scenario runner equal their Python loops (issue 12 item 4).
+
+For every shipped scenario with a ``compare:`` list that the compiled runner covers, each
+baseline runs in the Python plant loop (:func:`~smcgen.sim.closed_loop.run_closed_loop`,
+:func:`~smcgen.sim.tf_matrix.run_matrix_loop`) and in its compiled runner
+(:func:`~smcgen.sim.compiled_baselines.compile_baselines`) on the scenario's plant: y and
+u agree to 1e-9 of their largest magnitude, the status bits exactly. One exception: Roh &
+Oh on the van de Vusse reactor (ex2_4), to 1e-8. Its discontinuous law amplifies the last
+bit of the plant's output -- the runner's CasADi right-hand side and the Python loop's
+lambdified SymPy differ in rounding -- to ~2e-9 of u (the Python loop alone moves u by
+3e-10 when x(0) moves by one ulp); the open-loop test below shows that its C step equals
+the Python step to 1e-12 on the same measurements.
+"""
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+import pytest
+import yaml
+from conftest import MODELS
+
+from smcgen.pipeline import load_model, synthesize
+from smcgen.scenario.plant import (
+    measurement_for,
+    plant_for_scenario,
+    plant_model,
+    scenario_parameters,
+)
+from smcgen.scenario.run import (
+    compile_runner,
+    controller_dir,
+    fastest_rate,
+    matrix_plant,
+    matrix_setpoint,
+    runner_covers,
+    scenario_setpoint,
+)
+from smcgen.sim.closed_loop import run_closed_loop
+from smcgen.sim.compiled_baselines import compile_baselines
+from smcgen.sim.tf_matrix import run_matrix_loop
+from smcgen.synthesis.baselines import make_baselines, make_matrix_baseline
+
+TOL = 1e-9
+#: (model, baseline): closed-loop tolerance where the law amplifies plant rounding (above)
+LOOSER = {("ex2_4_vdv_isothermal", "roh_oh_1999"): 1e-8}
+#: horizon cap of the long, finely sampled scenarios (ch5_cstr: Ts = 0.001) in this test
+MAX_STEPS = 2500
+
+
+def _compare_scenarios():
+    out = []
+    for path in sorted(MODELS.glob("*.yaml")):
+        doc = yaml.safe_load(path.read_text())
+        for name, sc in (doc.get("scenarios") or {}).items():
+            if sc.get("compare"):
+                out.append(pytest.param(path.stem, name, id=f"{path.stem}-{name}"))
+    return out
+
+
+def _close(ref, got, what, tol=TOL):
+    ref, got = np.asarray(ref, float), np.asarray(got, float)
+    scale = max(float(np.max(np.abs(ref))), 1e-12)
+    diff = float(np.max(np.abs(ref - got))) if ref.size else 0.0
+    assert diff <= tol * scale, f"{what}: max |diff| {diff:.3g} > {tol:g} x {scale:.3g}"
+    return diff / scale
+
+
+def _pair(model, name, tmp_path):
+    """{label: (python SimResult, compiled SimResult)} of the scenario's baselines."""
+    sc = dict(model.scenarios[name])
+    overrides = sc.get("controller") or None
+    ctrl, runner = compile_runner(model, controller_dir(tmp_path, model.name, overrides),
+                                  overrides)
+    st = ctrl.manifest["settings"]
+    ts, limits = float(st["sample_time"]), tuple(st["input_limits"])
+    horizon = min(float(sc["horizon"]), MAX_STEPS * ts)
+    law = synthesize(model, overrides)
+    folder = ctrl.directory / "baselines"
+    out = {}
+    if model.transfer is not None and len(model.transfer) > 1:
+        plant = matrix_plant(model, sc)
+        spv, at = matrix_setpoint(sc, len(plant.elements))
+        made = {nm: make_matrix_baseline(nm, model, ts, limits) for nm in sc["compare"]}
+        runners = compile_baselines(made, law, None, folder)
+        for label, base in made.items():
+            base.reset()
+            py = run_matrix_loop(plant, base, ts, horizon, setpoint=spv, setpoint_at=at,
+                                 u_limits=limits, measurement=sc.get("measurement"))
+            c = runners.get(label).run(plant, ts, horizon, setpoint=spv, setpoint_at=at,
+                                       u_limits=limits, measurement=sc.get("measurement"))
+            out[label] = (py, c)
+        return out
+    measured = list(ctrl.manifest["measured"])
+    pm = plant_model(model)
+    p, shift = scenario_parameters(model, pm, sc)
+    plant = plant_for_scenario(model, sc, measured)
+    meas = measurement_for(model, sc.get("measurement"), measured)
+    value, at = scenario_setpoint(sc)
+    rate = fastest_rate(model)
+    made = {}
+    for nm in sc["compare"]:
+        made.update(make_baselines(nm, model, ts, limits, plant.output_op, plant.input_op))
+    runners = compile_baselines(made, law, pm, folder)
+    for label, base in made.items():
+        base.reset()
+        py = run_closed_loop(plant, base, ts, horizon, measurement=meas, fastest_rate=rate,
+                             u_limits=limits, setpoint=value, setpoint_at=at)
+        c = runners.get(label).run(x0=plant.x0, p=p, shift=shift, ts=ts, horizon=horizon,
+                                   delay=plant.delay, disturbances=plant.disturbances,
+                                   measurement=meas, fastest_rate=rate, u_limits=limits,
+                                   setpoint=value, setpoint_at=at)
+        out[label] = (py, c)
+    return out
+
+
+@pytest.mark.parametrize("model_name,scenario", _compare_scenarios())
+def test_compiled_baselines_equal_their_python_loops(model_name, scenario, tmp_path):
+    model = load_model(MODELS / f"{model_name}.yaml")
+    if not runner_covers(model, model.scenarios[scenario]):
+        pytest.skip("the compiled runner does not cover this plant (Python loop kept)")
+    pairs = _pair(model, scenario, tmp_path)
+    assert pairs
+    for label, (py, c) in pairs.items():
+        assert len(py.t) == len(c.t)
+        tol = LOOSER.get((model_name, label), TOL)
+        _close(py.y, c.y, f"{label} y", tol)
+        _close(py.u, c.u, f"{label} u", tol)
+        assert np.array_equal(py.status, c.status), label
+
+
+def _replay(lib, name, base, ys, r, n):
+    """u, status and delta of the C step of ``name`` and of ``base`` on measurements ``ys``
+    (setpoint ``r`` sent first when given), open loop."""
+    c = ctypes.CDLL(str(lib))
+    state = ctypes.create_string_buffer(1 << 20)
+    D = ctypes.POINTER(ctypes.c_double)
+    step = getattr(c, f"{name}_step")
+    step.restype = ctypes.c_int
+    step.argtypes = [ctypes.c_void_p, D, D]
+    getattr(c, f"{name}_init")(state)
+    base.reset()
+    if r is not None:
+        sp = getattr(c, f"{name}_set_setpoint")
+        if n == 1:
+            sp.argtypes = [ctypes.c_void_p, ctypes.c_double]
+            sp(state, float(r[0]))
+            base.set_setpoint(float(r[0]))
+        else:
+            sp.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_double]
+            for i in range(n):
+                sp(state, i, float(r[i]))
+            base.set_setpoint(np.asarray(r, float))
+    uc, up = np.zeros((len(ys), n)), np.zeros((len(ys), n))
+    sc_, sp_ = [], []
+    u = (ctypes.c_double * n)()
+    for k, y in enumerate(ys):
+        yv = np.ascontiguousarray(y, dtype=float)
+        sc_.append(step(state, yv.ctypes.data_as(D), u))
+        uc[k] = list(u)
+        up[k] = np.atleast_1d(base.step(yv if len(yv) > 1 else yv))
+        sp_.append(base.status)
+    return uc, up, sc_, sp_
+
+
+@pytest.mark.parametrize("model_name,scenario", [
+    ("ex2_1_fopdt", "nominal"), ("ex2_2_sopdt", "nominal"),
+    ("ex2_4_vdv_isothermal", "nominal"), ("ex2_5_wood_berry", "decoupled"),
+    ("ch5_cstr", "pidsmc_comparison")])
+def test_baseline_c_step_equals_the_python_step_on_the_same_measurements(
+        model_name, scenario, tmp_path):
+    """Open loop, the same measurements into both steps: the law itself, without the
+    plant's rounding (which the closed loop amplifies through high-gain laws)."""
+    model = load_model(MODELS / f"{model_name}.yaml")
+    sc = model.scenarios[scenario]
+    overrides = sc.get("controller") or None
+    ctrl, _ = compile_runner(model, controller_dir(tmp_path, model.name, overrides), overrides)
+    st = ctrl.manifest["settings"]
+    ts, limits = float(st["sample_time"]), tuple(st["input_limits"])
+    law = synthesize(model, overrides)
+    rng = np.random.default_rng(3)
+    if model.transfer is not None and len(model.transfer) > 1:
+        made = {nm: make_matrix_baseline(nm, model, ts, limits) for nm in sc["compare"]}
+        runners = compile_baselines(made, law, None, ctrl.directory / "baselines")
+        n, ny, y0 = len(model.transfer), len(model.transfer), np.zeros(len(model.transfer))
+        r = [1.0] + [0.0] * (n - 1)
+    else:
+        measured = list(ctrl.manifest["measured"])
+        plant = plant_for_scenario(model, sc, measured)
+        made = {}
+        for nm in sc["compare"]:
+            made.update(make_baselines(nm, model, ts, limits, plant.output_op, plant.input_op))
+        runners = compile_baselines(made, law, plant_model(model), ctrl.directory / "baselines")
+        n, ny = 1, int(law.int_constants["NY"])
+        y0 = (np.full(1, plant.output_op) if measured == ["y"]
+              else plant.operating_point[list(plant.measured_idx)])
+        r = None if model_name == "ch5_cstr" else [plant.output_op + 0.3]
+    k = np.arange(300)
+    ys = y0[None, :] + 0.2 * np.sin(0.03 * k)[:, None] + 0.01 * rng.standard_normal((300, ny))
+    for label, base in made.items():
+        lib, name = runners.libraries[label]
+        uc, up, sc_, sp_ = _replay(lib, name, base, ys, r, n)
+        scale = max(float(np.max(np.abs(up))), 1e-12)
+        assert float(np.max(np.abs(uc - up))) <= 1e-12 * scale, label
+        assert sc_ == sp_, label
