@@ -176,9 +176,17 @@ class _Plan:
         from smcgen.scenario.plant import measurement_for
         # per-state noise in the order of the values the controller reads
         self.measurement = measurement_for(model, self.measurement, self.measured)
-        self.baselines = {}
+        self.baselines, self.baseline_runners = {}, {}
         if spec.compare:
             self._setup_baselines(list(sc["compare"]))
+            if self.runner is not None:   # each baseline in its own compiled runner
+                from smcgen.pipeline import synthesize
+                from smcgen.scenario.plant import plant_model
+                from smcgen.sim.compiled_baselines import compile_baselines
+                pm = None if self.kind == "matrix" else plant_model(model)
+                self.baseline_runners = compile_baselines(
+                    self.baselines, synthesize(model, overrides), pm,
+                    self.ctrl.directory / "baselines").runners
 
     # -- controller -------------------------------------------------------------------
     def _compile(self, overrides, out_dir):
@@ -417,9 +425,23 @@ class _Plan:
                                                      y_op, u_op))
 
     def run_baselines(self, draw, meas) -> dict:
-        """{label: SimResult} of every baseline on the drawn plant (Python loop)."""
-        plant = getattr(self, f"_plant_{self.kind}")(draw)
-        return {label: self._loop(plant, ctrl, meas) for label, ctrl in self.baselines.items()}
+        """{label: SimResult} of every baseline on the drawn plant: in its compiled runner
+        (plant and baseline in one C call, with the controller's run arguments) where it
+        has one, else in the Python loop (smcgen.sim.compiled_baselines)."""
+        out, plant = {}, None
+        for label, ctrl in self.baselines.items():
+            runner = self.baseline_runners.get(label)
+            if runner is None:
+                if plant is None:
+                    plant = getattr(self, f"_plant_{self.kind}")(draw)
+                out[label] = self._loop(plant, ctrl, meas)
+                continue
+            own, self.runner = self.runner, runner
+            try:
+                out[label] = self.run(draw, meas)
+            finally:
+                self.runner = own
+        return out
 
     def run(self, draw, meas):
         return getattr(self, f"_run_{self.kind}")(draw, meas)

@@ -203,3 +203,32 @@ def test_baseline_c_step_equals_the_python_step_on_the_same_measurements(
         scale = max(float(np.max(np.abs(up))), 1e-12)
         assert float(np.max(np.abs(uc - up))) <= 1e-12 * scale, label
         assert sc_ == sp_, label
+
+
+@pytest.mark.parametrize("model_name,scenario", [
+    ("ex2_2_sopdt", "nominal"), ("ex2_4_vdv_isothermal", "plus50"),
+    ("ex2_5_wood_berry", "decoupled")])
+def test_montecarlo_baselines_on_drawn_plants_equal_the_python_loop(
+        model_name, scenario, tmp_path, monkeypatch):
+    """Monte Carlo --compare runs the baselines compiled; on the same draws (transfer
+    function, state space with its operating point held, transfer matrix) their metrics
+    equal those of the Python loop, which it keeps where there is no compiled runner."""
+    import smcgen.sim.compiled_baselines as cb
+    from smcgen.scenario.montecarlo import MonteCarloSpec, run_montecarlo
+    model = load_model(MODELS / f"{model_name}.yaml")
+    spec = MonteCarloSpec(samples=3, seed=5, compare=True, spread=0.2, delay_spread=0.2)
+    fast = run_montecarlo(model, scenario, spec, tmp_path / "c")
+    built = list((tmp_path / "c").rglob(f"lib{model.name}_bl_*_sim.so"))
+    assert len(built) == len(fast.baselines)          # each baseline ran compiled
+    monkeypatch.setattr(cb, "compile_baselines",
+                        lambda baselines, *a: cb.BaselineRunners(
+                            {label: None for label in baselines}))
+    slow = run_montecarlo(model, scenario, spec, tmp_path / "p")
+    assert list(fast.baselines) == list(slow.baselines) == list(model.scenarios[scenario]
+                                                                ["compare"])
+    for label in fast.baselines:
+        for key in ("iae", "max_abs_u", "tv_u"):
+            a, b = fast.baselines[label]["metrics"][key], slow.baselines[label]["metrics"][key]
+            tol = LOOSER.get((model_name, label), TOL)
+            assert np.allclose(a, b, rtol=10 * tol, atol=0), (label, key, a, b)
+        assert np.array_equal(fast.baselines[label]["settled"], slow.baselines[label]["settled"])
