@@ -423,3 +423,153 @@ def test_a_refused_model_leaves_no_output_folder(tmp_path, capsys):
     rc, err = _cli(["compile", str(path), "-o", str(tmp_path / "new" / "out")], capsys)
     assert rc == 2, err
     assert not (tmp_path / "new").exists()
+
+
+# -- the baselines' C (smcgen.codegen.baselines) in the compiled runner -----------------
+
+def _c_array(kind, values):
+    vals = list(values) or [0]
+    fmt = (lambda v: str(int(v))) if kind == "int" else (lambda v: repr(float(v)))
+    return f"{{{', '.join(fmt(v) for v in vals)}}}"
+
+
+def _baseline_driver(name, call, arrays, n_steps, nx, nu):
+    """A C main that runs NAME_simulate[_matrix] once and prints u and y per sample."""
+    decl = "\n".join(f"static const {kind} {nm}[] = {_c_array(kind, vals)};"
+                     for nm, (kind, vals) in arrays.items())
+    return textwrap.dedent(f"""\
+        #include <stdio.h>
+        #include <stdlib.h>
+        #include "{name}.h"
+        int {name}_simulate(long, double, double, double, const double *, const double *,
+                            const double *, int, const int *, const double *,
+                            const double *, const double *, double, double, double *,
+                            double *, double *, int *, double *, double *, double *);
+        int {name}_simulate_matrix(long, double, const double *, const double *, double,
+                                   double, const double *, double, const double *,
+                                   double *, double *, int *, double *);
+        """) + decl + textwrap.dedent(f"""
+        int main(void) {{
+            long n = {n_steps}, k;
+            int j, rc;
+            double *X = calloc((size_t) n * {nx}, sizeof(double));
+            double *Y = calloc((size_t) n * {nu}, sizeof(double));
+            double *U = calloc((size_t) n * {nu}, sizeof(double));
+            double *D = calloc((size_t) n * {nu}, sizeof(double));
+            double *K = calloc((size_t) n, sizeof(double));
+            double *E = calloc((size_t) n * {nx}, sizeof(double));
+            int *S = calloc((size_t) n, sizeof(int));
+            if (!X || !Y || !U || !D || !K || !E || !S) return 4;
+            rc = {call};
+            if (rc != 0) return 5;
+            for (k = 0; k < n; ++k) {{
+                for (j = 0; j < {nu}; ++j) printf("%.17g %.17g ", U[k * {nu} + j],
+                                                   Y[k * {nu} + j]);
+                printf("%d\\n", S[k]);
+            }}
+            free(X); free(Y); free(U); free(D); free(K); free(E); free(S);
+            return 0;
+        }}
+        """)
+
+
+BASELINE_CASES = [("ex2_1_fopdt", "nominal"), ("ex2_2_sopdt", "nominal"),
+                  ("ex2_4_vdv_isothermal", "plus50"), ("ex2_5_wood_berry", "decoupled"),
+                  ("ch5_cstr", "disturbances")]
+
+
+@pytest.mark.parametrize("model_name,scenario", BASELINE_CASES)
+def test_baseline_c_is_clean_under_sanitizers_at_O0_and_O2(model_name, scenario, tmp_path):
+    """Every baseline's C with its runner (smcgen.codegen.baselines, built at run time into
+    the build folder) runs a shipped comparison scenario under ASan+UBSan at -O0 and -O2:
+    no sanitizer report, and the trajectory of the compiled runner (to 1e-12)."""
+    from smcgen.pipeline import synthesize
+    from smcgen.scenario.plant import plant_for_scenario, plant_model, scenario_parameters
+    from smcgen.scenario.run import (
+        compile_runner,
+        fastest_rate,
+        matrix_plant,
+        matrix_setpoint,
+        scenario_setpoint,
+    )
+    from smcgen.sim.closed_loop import PLANT_STEP_BOUND
+    from smcgen.sim.compiled_baselines import compile_baselines
+    from smcgen.synthesis.baselines import make_baselines, make_matrix_baseline
+    model = load_model(MODELS / f"{model_name}.yaml")
+    sc = model.scenarios[scenario]
+    ctrl, _ = compile_runner(model, tmp_path / "build")
+    st = ctrl.manifest["settings"]
+    ts, limits = float(st["sample_time"]), tuple(st["input_limits"])
+    n_steps = min(int(round(float(sc["horizon"]) / ts)), 6000)   # ch5: past t = 5
+    law = synthesize(model)
+    matrix = model.transfer is not None and len(model.transfer) > 1
+    if matrix:
+        plant = matrix_plant(model, sc)
+        spv, at = matrix_setpoint(sc, len(plant.elements))
+        n = len(plant.elements)
+        made = {nm: make_matrix_baseline(nm, model, ts, limits) for nm in sc["compare"]}
+        runners = compile_baselines(made, law, None, tmp_path / "bl")
+        arrays = {"EL": ("double", np.asarray(plant.elements, float).ravel()),
+                  "SP": ("double", spv), "PERT": ("double", np.zeros(n_steps * n))}
+        if plant.disturbance:
+            arrays["DIST"] = ("double", np.asarray(plant.disturbance, float).ravel())
+        dist = "DIST" if plant.disturbance else "0"
+        args = (f"n, {ts!r}, EL, {dist}, {float(plant.dist_value)!r}, "
+                f"{float(plant.dist_from)!r}, SP, {float(at)!r}, PERT, Y, U, S, D")
+        nx, nu, fn = 1, n, "simulate_matrix"
+        expect = {label: r.run(plant, ts, n_steps * ts, setpoint=spv, setpoint_at=at,
+                               u_limits=limits) for label, r in runners.runners.items()}
+    else:
+        measured = list(ctrl.manifest["measured"])
+        plant = plant_for_scenario(model, sc, measured)
+        pm = plant_model(model)
+        p, shift = scenario_parameters(model, pm, sc)
+        value, at = scenario_setpoint(sc)
+        made = {}
+        for nm in sc["compare"]:
+            made.update(make_baselines(nm, model, ts, limits, plant.output_op, plant.input_op))
+        runners = compile_baselines(made, law, pm, tmp_path / "bl")
+        rate = fastest_rate(model)
+        hmax = min(ts, PLANT_STEP_BOUND / max(rate, 1e-12))
+        dist = list(plant.disturbances)
+        ny = int(law.int_constants["NY"])
+        arrays = {"X0": ("double", plant.x0), "P": ("double", p if len(p) else [0.0]),
+                  "SHIFT": ("double", shift), "DI": ("int", [d[0] for d in dist]),
+                  "DV": ("double", [d[1] for d in dist]),
+                  "DF": ("double", [d[2] for d in dist]),
+                  "PERT": ("double", np.zeros(n_steps * ny))}
+        args = (f"n, {ts!r}, {float(plant.delay)!r}, {hmax!r}, X0, P, SHIFT, {len(dist)}, DI, "
+                f"DV, DF, PERT, {float(value)!r}, {float(at)!r}, X, Y, U, S, D, K, E")
+        nx, nu, fn = len(plant.x0), 1, "simulate"
+        expect = {label: r.run(x0=plant.x0, p=p, shift=shift, ts=ts, horizon=n_steps * ts,
+                               delay=plant.delay, disturbances=plant.disturbances,
+                               fastest_rate=rate, u_limits=limits, setpoint=value,
+                               setpoint_at=at)
+                  for label, r in runners.runners.items()}
+    assert runners.libraries and None not in runners.runners.values()
+    for label, (lib, name) in runners.libraries.items():
+        folder = lib.parent
+        outs = {}
+        for opt in ("-O0", "-O2"):
+            exe = tmp_path / f"{name}{opt}"
+            (tmp_path / f"{name}{opt}.c").write_text(
+                _baseline_driver(name, f"{name}_{fn}({args})", arrays, n_steps, nx, nu))
+            cc = subprocess.run([CC, *STRICT, opt, *SANITIZE, f"-I{folder}", "-o", str(exe),
+                                 str(exe) + ".c", str(folder / f"{name}.c"),
+                                 str(folder / f"{name}_sim.c"), "-lm"],
+                                check=False, capture_output=True, text=True)
+            assert cc.returncode == 0, cc.stderr[-3000:]
+            proc = _run(exe, "")
+            assert proc.returncode == 0, proc.stderr[-3000:]
+            assert "runtime error" not in proc.stderr and "AddressSanitizer" not in proc.stderr
+            rows = [line.split() for line in proc.stdout.splitlines()]
+            assert len(rows) == n_steps
+            outs[opt] = np.array([[float(v) for v in row] for row in rows])
+        np.testing.assert_allclose(outs["-O0"], outs["-O2"], rtol=1e-12, atol=1e-12)
+        res = expect[label]
+        u = np.asarray(res.u, float).reshape(n_steps, -1)
+        y = np.asarray(res.y, float).reshape(n_steps, -1)
+        got = outs["-O2"]
+        np.testing.assert_allclose(got[:, 0:2 * nu:2], u, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(got[:, 1:2 * nu:2], y, rtol=1e-12, atol=1e-14)
+        assert np.array_equal(got[:, -1].astype(int), np.asarray(res.status)), label
