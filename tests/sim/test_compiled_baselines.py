@@ -44,8 +44,8 @@ from smcgen.synthesis.baselines import make_baselines, make_matrix_baseline
 TOL = 1e-9
 #: (model, baseline): closed-loop tolerance where the law amplifies plant rounding (above)
 LOOSER = {("ex2_4_vdv_isothermal", "roh_oh_1999"): 1e-8}
-#: horizon cap of the long, finely sampled scenarios (ch5_cstr: Ts = 0.001) in this test
-MAX_STEPS = 2500
+#: horizon cap (samples) of this test: every shipped scenario runs whole (ch5_cstr: 10^4)
+MAX_STEPS = 10_000
 
 
 def _compare_scenarios():
