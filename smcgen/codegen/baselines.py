@@ -226,7 +226,19 @@ def _pidsmc(ctrl, name, label) -> dict:
 
 def baseline_sources(ctrl, name: str, label: str = "") -> dict | None:
     """``{file: bytes}`` of the C of baseline ``ctrl`` named ``name`` (see module), or None
-    when there is no C for it."""
+    when there is no C for it.
+
+    Examples
+    --------
+    >>> from smcgen.synthesis.baselines.pi import PIController
+    >>> files = baseline_sources(PIController(2.0, 5.0, 0.1, (-1.0, 1.0)), "demo_pi")
+    >>> sorted(files)
+    ['demo_pi.c', 'demo_pi.h']
+    >>> b"static const double KC[N] = {2.0};" in files["demo_pi.c"]
+    True
+    >>> baseline_sources(object(), "demo") is None
+    True
+    """
     from smcgen.synthesis.baselines.camacho import CamachoSMC, DecentralizedCamacho
     from smcgen.synthesis.baselines.pi import PIController
     from smcgen.synthesis.baselines.pidsmc import PidSmc
