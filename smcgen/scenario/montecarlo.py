@@ -186,7 +186,7 @@ class _Plan:
         from smcgen.scenario.plant import measurement_for
         # per-state noise in the order of the values the controller reads
         self.measurement = measurement_for(model, self.measurement, self.measured)
-        self.baselines, self.baseline_runners = {}, {}
+        self.baselines, self.baseline_runners, self.output_baselines = {}, {}, {}
         if spec.compare:
             self._setup_baselines(list(sc["compare"]))
             if self.runner is not None:   # each baseline in its own compiled runner
@@ -194,9 +194,11 @@ class _Plan:
                 from smcgen.scenario.plant import plant_model
                 from smcgen.sim.compiled_baselines import compile_baselines
                 pm = None if self.kind == "matrix" else plant_model(model)
+                compiled = {k: v for k, v in self.baselines.items()
+                            if k not in self.output_baselines}
                 self.baseline_runners = compile_baselines(
-                    self.baselines, synthesize(model, overrides), pm,
-                    self.ctrl.directory / "baselines").runners
+                    compiled, synthesize(model, overrides), pm,
+                    self.ctrl.directory / "baselines").runners if compiled else {}
 
     # -- controller -------------------------------------------------------------------
     def _compile(self, overrides, out_dir):
@@ -413,7 +415,7 @@ class _Plan:
     # -- baselines --------------------------------------------------------------------
     def _setup_baselines(self, names):
         """{label: controller} of the scenario's ``compare:`` list, built once."""
-        self.baselines = {}
+        self.baselines, self.output_baselines = {}, {}
         if not names:
             raise ModelError(f"scenario '{self.name}' has no 'compare:' list; add the "
                              "baselines to run beside the controller (docs/model-format.md §4)",
@@ -431,8 +433,12 @@ class _Plan:
                       else (0.0, 0.0))
         for i, nm in enumerate(names):
             with scenario_errors(self.model, self.name, self.sc, f"compare[{i}]"):
-                self.baselines.update(make_baselines(nm, self.model, self.ts, self.limits,
-                                                     y_op, u_op))
+                made = make_baselines(nm, self.model, self.ts, self.limits, y_op, u_op)
+            self.baselines.update(made)
+            # an output-feedback baseline reads the output, whatever the controller
+            # measures: on a plant of its own in the Python loop (as smcgen simulate does)
+            if self.kind == "state" and nm != "pidsmc" and list(self.measured) != ["y"]:
+                self.output_baselines.update(made)
 
     def run_baselines(self, draw, meas) -> dict:
         """{label: SimResult} of every baseline on the drawn plant: in its compiled runner
@@ -440,6 +446,17 @@ class _Plan:
         has one, else in the Python loop (smcgen.sim.compiled_baselines)."""
         out, plant = {}, None
         for label, ctrl in self.baselines.items():
+            if label in self.output_baselines:
+                from smcgen.scenario.plant import measurement_for, plant_for_scenario
+                p, delay = self._state_draw(draw)
+                values = dict(zip(self.param_names, (float(v) for v in p)))
+                sc = {**self.sc, "plant": {**values, "delay": delay}}
+                ymeas = measurement_for(self.model, self.sc.get("measurement"), ["y"])
+                if meas and ymeas and "seed" in meas:
+                    ymeas = {**ymeas, "seed": meas["seed"]}
+                out[label] = self._loop(plant_for_scenario(self.model, sc, ["y"]), ctrl,
+                                        ymeas)
+                continue
             runner = self.baseline_runners.get(label)
             if runner is None:
                 if plant is None:

@@ -52,3 +52,21 @@ def test_output_baseline_on_a_model_whose_controller_measures_states(tmp_path):
     step = float(np.max(np.abs(res.r)))
     assert np.all(np.isfinite(bres.u))
     assert abs(bres.y[-1] - bres.r[-1]) < 0.05 * step      # it tracked h3's setpoint
+
+
+def test_output_baseline_in_monte_carlo_on_a_state_measuring_controller(tmp_path):
+    """The same in Monte Carlo --compare: the PI baseline runs on the plant that measures the
+    output (Python loop) and tracks h3 on the drawn plants (a PI reading h1 would hold h1,
+    not h3, at the setpoint)."""
+    from smcgen.scenario import MonteCarloSpec, run_montecarlo
+    text = (MODELS / "tanks_rd3.yaml").read_text()
+    text = text.replace("\nsensor_noise:", "\ndesign_model: {transfer_function: "
+                        "{K: 1.62, tau: 120.0, theta: 50.0}}\nsensor_noise:", 1)
+    text = text.replace("  setpoint_step:\n", "  setpoint_step:\n    compare: [pi_blt]\n", 1)
+    path = tmp_path / "tanks_rd3.yaml"
+    path.write_text(text)
+    spec = MonteCarloSpec(samples=4, seed=3, compare=True)
+    mc = run_montecarlo(path, "setpoint_step", spec, tmp_path / "b", workers=1)
+    final = mc.baselines["pi_blt"]["metrics"]["final_abs_error"]
+    assert np.all(np.isfinite(final))
+    assert np.median(final) < 0.05                  # cm, of a 1 cm step
