@@ -2,7 +2,7 @@
 .PHONY: install test test-all lint docs reproduce reproduce-issue11 regenerate bench
 
 install:
-	python3 -m venv .venv && .venv/bin/pip install -q -e ".[test]"
+	python3 -m venv .venv && .venv/bin/pip install -q -e ".[test,distributed]"
 
 test: install
 	.venv/bin/python -m pytest

@@ -37,19 +37,20 @@ SCENARIOS = [(m, s) for m in bench.NEW_MODELS
 
 #: (model, scenario) -> reason, for the criteria that fail (numbers of 2026-12-15).
 SCENARIO_FAILS: dict = {}     # the noise scenarios are judged against the sensor's σ
-#: (model, variant) -> reason
+#: (model, variant) -> reason; the settled counts are of the per-draw seeds (decision 87),
+#: the finer counts inside each reason of the earlier single-stream draws (same causes)
 MONTECARLO_FAILS = {
     ("cstr_unstable", "spread"):
-        "27/200: ±10 % on Tf (±35 K) and E/R (k x/÷ 12) move the equilibrium; only 109 draws "
+        "36/200: ±10 % on Tf (±35 K) and E/R (k x/÷ 12) move the equilibrium; only 109 draws "
         "can hold T_op with T_c in [270, 330] K",
     ("cstr_unstable", "spread+hold"):
-        "114/200: held, ±10 % on E/R gives unstable poles >= 10 1/min in 75 draws "
+        "130/200: held, ±10 % on E/R gives unstable poles >= 10 1/min in 75 draws "
         "(p·θ >= 1 with θ = 0.1 min), none settles",
     ("chemostat_nmp", "spread"):
-        "108/200: X_op = 4.304 g/L is a steady state with D in [0.05, 0.15] 1/h in only 119 "
+        "112/200: X_op = 4.304 g/L is a steady state with D in [0.05, 0.15] 1/h in only 119 "
         "draws (107 of them settle)",
     ("chemostat_nmp", "spread+hold"):
-        "164/200: 16 draws reverse the static gain dX/dD (none settles), 20 with a small "
+        "162/200: 16 draws reverse the static gain dX/dD (none settles), 20 with a small "
         "positive gain settle too slowly for the 40 h horizon (179/200 in 80 h)",
 }
 
