@@ -22,6 +22,7 @@ import sympy as sp
 
 from smcgen import budgets
 from smcgen.analysis.bounds import b_min as compute_b_min
+from smcgen.analysis.derivative import Differentiator
 from smcgen.analysis.lie import first_nonvanishing, relative_degree
 from smcgen.analysis.linear import (
     adjugate_numerator,
@@ -123,18 +124,20 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
     dev_boxes = _dev_boxes(model)
     boxes = {**dev_boxes, **unc_boxes}
 
-    rd = relative_degree(h, f, g, x, boxes, at_op)
+    diff = Differentiator()            # one memo for every derivative of f, g, h below
+    rd = relative_degree(h, f, g, x, boxes, at_op, diff)
     if rd.vanishing_at_op:
         notes.append(f"L_g L_f^{rd.rho - 1} h is not identically zero but vanishes at the "
                      "operating point: the relative degree is not defined there")
-    kappa = first_nonvanishing(rd.lf, df, x, boxes, f, "Δf") if ss.uncertainty_given else None
-    w = first_nonvanishing(rd.lf, dg, x, boxes, f, "Δg") if ss.uncertainty_given else None
+    kappa = (first_nonvanishing(rd.lf, df, x, boxes, f, "Δf", diff) if ss.uncertainty_given
+             else None)
+    w = first_nonvanishing(rd.lf, dg, x, boxes, f, "Δg", diff) if ss.uncertainty_given else None
     matching = ("generalized" if (kappa is None or kappa >= rd.rho)
                 and (w is None or w >= rd.rho) else "unmatched")
 
-    A = jacobian_at(f, x, at_op)
+    A = jacobian_at(f, x, at_op, diff)
     B = vector_at(g, at_op)
-    C = jacobian_at([h], x, at_op)
+    C = jacobian_at([h], x, at_op, diff)
     P = adjugate_numerator(C, A, B)
     if not np.any(P):
         raise AnalysisError("the linearization has a zero transfer function (C Adj(sI-A) B = 0):"
@@ -153,7 +156,7 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
     else:
         try:
             nf = normal_form(rd.lf, rd.rho, f, g, df, dg, x, ss.eta, at_op, boxes,
-                             fallback=mp)
+                             fallback=mp, diff=diff)
             if nf.note:
                 notes.append(nf.note)
         except AnalysisError as exc:

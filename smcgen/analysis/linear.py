@@ -18,6 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 import sympy as sp
 
+from smcgen.analysis.derivative import Differentiator
 from smcgen.errors import AnalysisError
 
 __all__ = ["jacobian_at", "vector_at", "adjugate_numerator", "polynomial_roots",
@@ -46,9 +47,13 @@ def _finite(M: sp.Matrix, what: str) -> sp.Matrix:
     return M
 
 
-def jacobian_at(exprs: Sequence[sp.Expr], x: Sequence[sp.Symbol], point: dict) -> sp.Matrix:
-    """∂exprs/∂x at ``point`` as a Matrix of 40-digit Floats."""
-    J = sp.Matrix(exprs).jacobian(sp.Matrix(x))
+def jacobian_at(exprs: Sequence[sp.Expr], x: Sequence[sp.Symbol], point: dict,
+                diff: Differentiator | None = None) -> sp.Matrix:
+    """∂exprs/∂x at ``point`` as a Matrix of 40-digit Floats (the entries of
+    ``sp.Matrix(exprs).jacobian(x)``, differentiated by ``diff``)."""
+    d = Differentiator() if diff is None else diff
+    rows = [sp.sympify(e) for e in exprs]
+    J = sp.Matrix(len(rows), len(x), [d.diff(e, xi) for e in rows for xi in x])
     return _finite(J.xreplace(point).evalf(_DIGITS), "the Jacobian entry")
 
 

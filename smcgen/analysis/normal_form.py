@@ -20,6 +20,7 @@ import numpy as np
 import sympy as sp
 
 from smcgen import budgets
+from smcgen.analysis.derivative import Differentiator
 from smcgen.analysis.lie import lie_derivative
 from smcgen.budgets import BudgetExceeded
 from smcgen.errors import AnalysisError
@@ -61,8 +62,9 @@ def _rank(rows: list) -> int:
     return int(np.linalg.matrix_rank(np.array(rows, dtype=float), tol=1e-9))
 
 
-def _grad0(e, x, at_op):
-    return [float(sp.diff(e, xi).xreplace(at_op).evalf(30)) for xi in x]
+def _grad0(e, x, at_op, diff: Differentiator | None = None):
+    d = Differentiator() if diff is None else diff
+    return [float(d.diff(e, xi).xreplace(at_op).evalf(30)) for xi in x]
 
 
 def _null_space_candidates(g_nom, x) -> list:
@@ -76,24 +78,25 @@ def _null_space_candidates(g_nom, x) -> list:
     return out
 
 
-def _pick(candidates, rows, need, x, at_op) -> list:
+def _pick(candidates, rows, need, x, at_op, diff: Differentiator | None = None) -> list:
     """Candidates whose gradients at 0 are independent of ``rows`` (extended in place)."""
     chosen = []
     for c in candidates:
         if len(chosen) == need:
             break
-        r = _grad0(c, x, at_op)
+        r = _grad0(c, x, at_op, diff)
         if _rank(rows + [r]) == len(rows) + 1:
             rows.append(r)
             chosen.append(c)
     return chosen
 
 
-def _auto_eta(xi, g, x, at_op, boxes, fallback: bool = False) -> tuple[list, bool]:
+def _auto_eta(xi, g, x, at_op, boxes, fallback: bool = False,
+              diff: Differentiator | None = None) -> tuple[list, bool]:
     """(η, whether some of it is the linearized fallback)."""
     n, rho = len(x), len(xi)
     need = n - rho
-    rows = [_grad0(e, x, at_op) for e in xi]
+    rows = [_grad0(e, x, at_op, diff) for e in xi]
     g_nom = [gi.xreplace(at_op) for gi in g]
     candidates: list = []
     if all(sp.sympify(gi).is_number for gi in g):
@@ -105,10 +108,11 @@ def _auto_eta(xi, g, x, at_op, boxes, fallback: bool = False) -> tuple[list, boo
                     candidates.append(x[j])
             except Undecidable:
                 continue
-    chosen = _pick(candidates, rows, need, x, at_op)
+    chosen = _pick(candidates, rows, need, x, at_op, diff)
     linear = False
     if len(chosen) < need and fallback:
-        more = _pick(_null_space_candidates(g_nom, x), rows, need - len(chosen), x, at_op)
+        more = _pick(_null_space_candidates(g_nom, x), rows, need - len(chosen), x, at_op,
+                     diff)
         chosen += more
         linear = bool(more)
     if len(chosen) < need:
@@ -157,20 +161,23 @@ def _symbolic_zero_dynamics(xi, eta, q, x):
 
 
 def normal_form(lf, rho, f, g, df, dg, x, eta_given, at_op, boxes,
-                fallback: bool = False) -> NormalFormResult:
+                fallback: bool = False, diff: Differentiator | None = None) -> NormalFormResult:
     """Normal form quantities (3.4)-(3.11) and the zero dynamics; see module docstring.
 
     ``fallback``: when η is not given and not found with L_g η ≡ 0, complete it with
     linear coordinates at the operating point (local zero dynamics) instead of raising.
+    ``diff``: the memo the chain ``lf`` was made with (the derivatives below are of the
+    same expressions).
     """
     n = len(x)
+    d = Differentiator() if diff is None else diff
     xi = tuple(lf[:rho])
     if eta_given is not None:
         if len(eta_given) != n - rho:
             raise AnalysisError(f"normal_form.eta has {len(eta_given)} entries; with n = {n} "
                                 f"and relative degree {rho} it needs {n - rho}")
         for i, e in enumerate(eta_given):
-            lg = lie_derivative(e, g, x)
+            lg = lie_derivative(e, g, x, d)
             try:
                 ok = vanishes(lg, boxes)
             except Undecidable:
@@ -184,25 +191,25 @@ def normal_form(lf, rho, f, g, df, dg, x, eta_given, at_op, boxes,
                                     "η with ∂η/∂x · g(x) = 0")
         eta, source = tuple(eta_given), "given"
     else:
-        found, linear = _auto_eta(xi, g, x, at_op, boxes, fallback)
+        found, linear = _auto_eta(xi, g, x, at_op, boxes, fallback, d)
         eta, source = tuple(found), "linearized" if linear else "auto"
-    J = np.array([_grad0(e, x, at_op) for e in xi + eta], dtype=float)
+    J = np.array([_grad0(e, x, at_op, d) for e in xi + eta], dtype=float)
     if np.linalg.matrix_rank(J, tol=1e-9) < n:
         raise AnalysisError("T(x) = (ξ, η) is not a local diffeomorphism at the operating "
                             "point (its Jacobian is singular); choose other η")
-    a = lie_derivative(lf[rho - 1], g, x)
+    a = lie_derivative(lf[rho - 1], g, x, d)
     b = lf[rho]
-    da = lie_derivative(lf[rho - 1], dg, x)
-    db = lie_derivative(lf[rho - 1], df, x)
-    q = tuple(lie_derivative(e, f, x) for e in eta)
-    phi = tuple((lie_derivative(e, df, x), lie_derivative(e, dg, x)) for e in eta)
+    da = lie_derivative(lf[rho - 1], dg, x, d)
+    db = lie_derivative(lf[rho - 1], df, x, d)
+    q = tuple(lie_derivative(e, f, x, d) for e in eta)
+    phi = tuple((lie_derivative(e, df, x, d), lie_derivative(e, dg, x, d)) for e in eta)
     for what, e in [("L_g L_f^{ρ-1} h", a), ("L_Δg L_f^{ρ-1} h", da), ("L_Δf L_f^{ρ-1} h", db),
                     *[(f"L_f η_{i + 1}", qi) for i, qi in enumerate(q)],
                     *[(f"L_Δ η_{i + 1}", p) for i, pair in enumerate(phi) for p in pair]]:
         check_derived_size(e, what)
     Jinv = np.linalg.inv(J)
     if n > rho:
-        dq = np.array([_grad0(qi, x, at_op) for qi in q], dtype=float)
+        dq = np.array([_grad0(qi, x, at_op, d) for qi in q], dtype=float)
         zd_matrix = dq @ Jinv[:, rho:]
         eig = np.sort_complex(np.linalg.eigvals(zd_matrix).astype(complex))
     else:
