@@ -21,7 +21,7 @@ import sympy as sp
 from sympy.core.function import ArgumentIndexError, Function
 from sympy.ntheory.multinomial import multinomial_coefficients_iterator
 
-__all__ = ["Differentiator", "sympy_reference"]
+__all__ = ["Differentiator", "Substitution", "sympy_reference"]
 
 # benchmarks/bench_analysis_scaling.py times the plain sympy.diff path beside this one
 _REFERENCE = [False]
@@ -65,6 +65,8 @@ class Differentiator:
         self.reference = _REFERENCE[0]
         self._memo: dict = {}       # (expr, symbol) -> (derivative, fell back to SymPy)
         self._free: dict = {}       # expr -> frozenset of free symbols
+        self._fin: dict = {}        # expr -> provably finite (see finite)
+        self._at: dict = {}         # point items -> Substitution
 
     def free_symbols(self, e) -> frozenset:
         """``e.free_symbols``, cached per sub-expression."""
@@ -105,9 +107,35 @@ class Differentiator:
         self._fill(e, v)
         return self._memo[(e, v)][0]
 
+    def at(self, e, point):
+        """``e.xreplace(point)`` (:class:`Substitution`, one memo per point)."""
+        if self.reference:
+            return sp.sympify(e).xreplace(point)
+        key = tuple(point.items())
+        sub = self._at.get(key)
+        if sub is None:
+            sub = self._at[key] = Substitution(point)
+        return sub(e)
+
     def gradient(self, e, x: Sequence[sp.Symbol]) -> list:
         """[∂e/∂x_i]."""
         return [self.diff(e, xi) for xi in x]
+
+    def directional(self, e, field: Sequence, x: Sequence[sp.Symbol]):
+        """``sp.Add(*[sp.diff(e, x_i) * field_i])``, the Lie derivative (3.2).
+
+        A product with a zero factor is left out when the other factor is provably
+        finite (:meth:`finite`): SymPy makes it 0 then, after asking the whole tree.
+        """
+        e = sp.sympify(e)
+        terms = []
+        for xi, fi in zip(x, field):
+            fi = sp.sympify(fi)
+            di = self.diff(e, xi)
+            if (fi is sp.S.Zero and self.finite(di)) or (di is sp.S.Zero and self.finite(fi)):
+                continue
+            terms.append(di * fi)
+        return sp.Add(*terms)
 
     def _fill(self, e, v) -> None:
         # iterative post-order: children's derivatives first, then the node's rule
@@ -136,6 +164,30 @@ class Differentiator:
                 continue
             stack.pop()
             self._memo[key] = self._rule(top, v)
+
+    def finite(self, e) -> bool:
+        """True only if ``e`` is finite for every value of its symbols (finite ones,
+        such as ``real=True``): numbers, sums and products of finite terms, their
+        positive integer powers, exp, sin and cos of them. Then SymPy cannot find
+        ``e.is_finite`` False, so ``Mul(0, e)`` is 0 without asking (SymPy's question
+        walks the whole tree of ``e``, the cost of a zero factor in the product rule)."""
+        hit = self._fin.get(e)
+        if hit is not None:
+            return hit
+        if e.is_Symbol:
+            out = e.is_finite is True
+        elif e.is_Number:
+            out = e.is_finite is True
+        elif e.is_NumberSymbol:
+            out = True
+        elif type(e) in (sp.Add, sp.Mul, sp.exp, sp.sin, sp.cos):
+            out = all(self.finite(a) for a in e.args)
+        elif type(e) is sp.Pow:
+            out = e.exp.is_Integer and e.exp > 0 and self.finite(e.base)
+        else:
+            out = False
+        self._fin[e] = bool(out)
+        return self._fin[e]
 
     @staticmethod
     def _handled(e) -> bool:
@@ -166,6 +218,10 @@ class Differentiator:
         elif cls is sp.Mul:                # Mul._eval_derivative_n_times(s, 1): Leibniz
             terms = []
             for kvals, c in multinomial_coefficients_iterator(len(args), 1):
+                j = kvals.index(1)
+                if d[j] is sp.S.Zero and all(self.finite(a) for i, a in enumerate(args)
+                                             if i != j):
+                    continue                # the product is 0, and Add drops a 0
                 p = sp.Mul(*[d[i] if k else args[i] for i, k in enumerate(kvals)])
                 terms.append(c * p)
             obj = sp.Add(*terms)
@@ -184,3 +240,58 @@ class Differentiator:
                 terms.append(df * da)
             obj = sp.Add(*terms)
         return obj, False
+
+
+class Substitution:
+    """``e.xreplace(rule)``, memoized per sub-expression across calls.
+
+    ``xreplace`` rebuilds the tree node by node without noticing shared
+    sub-expressions, so on a long Lie derivative it costs the tree size, not the
+    number of distinct nodes. This is the same rebuild (Basic._xreplace), once per
+    distinct node.
+
+    Examples
+    --------
+    >>> x, y = sp.symbols("x y")
+    >>> at0 = Substitution({x: 0})
+    >>> e = (x + y)**2 * sp.exp(x + y)
+    >>> at0(e) == e.xreplace({x: 0})
+    True
+    """
+
+    def __init__(self, rule) -> None:
+        self.rule = dict(rule)
+        self._memo: dict = {}       # expr -> (replaced, changed)
+
+    def __call__(self, e):
+        e = sp.sympify(e)
+        stack = [e]
+        memo, rule = self._memo, self.rule
+        while stack:
+            top = stack[-1]
+            if top in memo:
+                stack.pop()
+                continue
+            if not isinstance(top, sp.Basic):
+                memo[top] = (top, False)
+                stack.pop()
+                continue
+            if top in rule:
+                memo[top] = (rule[top], True)
+                stack.pop()
+                continue
+            if not rule or not top.args or type(top)._xreplace is not sp.Basic._xreplace:
+                memo[top] = top._xreplace(rule)
+                stack.pop()
+                continue
+            todo = [a for a in top.args if a not in memo]
+            if todo:
+                stack.extend(todo)
+                continue
+            stack.pop()
+            parts = [memo[a] for a in top.args]
+            if any(p[1] for p in parts):
+                memo[top] = (top.func(*[p[0] for p in parts]), True)
+            else:
+                memo[top] = (top, False)
+        return memo[e][0]

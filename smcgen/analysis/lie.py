@@ -50,8 +50,9 @@ def lie_derivative(phi: sp.Expr, field: Sequence[sp.Expr], x: Sequence[sp.Symbol
     -x1**2 + x2**2
     """
     d = Differentiator() if diff is None else diff
-    phi = sp.sympify(phi)
-    return sp.Add(*[d.diff(phi, xi) * fi for xi, fi in zip(x, field)])
+    if d.reference:
+        return sp.Add(*[sp.diff(phi, xi) * fi for xi, fi in zip(x, field)])
+    return d.directional(phi, field, x)
 
 
 def _lie(phi, field, x, what: str, diff: Differentiator | None = None) -> sp.Expr:
@@ -109,7 +110,7 @@ def relative_degree(h, f, g, x, boxes, at_op: dict,
     for m in range(1, n + 1):
         lg = _lie(lf[-1], g, x, f"L_g L_f^{m - 1} h", d)
         if not _is_zero(lg, boxes, f"L_g L_f^{m - 1} h"):
-            value = to_float(lg.xreplace(at_op))
+            value = to_float(d.at(lg, at_op))
             scale = max(1.0, _scale(lg, at_op))
             lf.append(_lie(lf[-1], f, x, f"L_f^{m} h", d))
             return RelativeDegree(m, tuple(lf), lg, value, abs(value) < 1e-12 * scale, d)

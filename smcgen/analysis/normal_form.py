@@ -64,7 +64,7 @@ def _rank(rows: list) -> int:
 
 def _grad0(e, x, at_op, diff: Differentiator | None = None):
     d = Differentiator() if diff is None else diff
-    return [float(d.diff(e, xi).xreplace(at_op).evalf(30)) for xi in x]
+    return [float(d.at(d.diff(e, xi), at_op).evalf(30)) for xi in x]
 
 
 def _null_space_candidates(g_nom, x) -> list:

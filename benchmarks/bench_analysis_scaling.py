@@ -1,0 +1,147 @@
+"""Issue 12 item 1: the symbolic analysis against the relative degree, before and after, in one run.
+
+    python benchmarks/bench_analysis_scaling.py [--quick] [--max-n N] [--linear-states N]
+
+Builds, as model files (docs/model-format.md §1), a chain of n isothermal CSTRs in series
+with a second-order reaction in each, the feed concentration of the first as the input and
+the last concentration as the output (relative degree n), for n = 2..10:
+
+    dc_1/dt = D (c_in - c_1) - k c_1^2,   dc_i/dt = D (c_{i-1} - c_i) - k c_i^2,   y = c_n,
+
+and times ``analyze_model`` on each with the plain ``sympy.diff``/``xreplace`` path of
+before A-h1 (``smcgen.analysis.derivative.sympy_reference``) and with the current one,
+side by side in one process (SymPy's cache cleared before every run, so that neither
+profits from the other), checking that both give the same relative degree and the same
+``lie`` chain. It prints the table and the ratio t(n = 10)/t(n = 5) of each path.
+
+L_f^10 h of the 10-tank chain has 440 206 tree nodes, over MAX_DERIVED_NODES (100 000):
+with the shipped budgets the analysis refuses it (the time to that refusal is printed as
+well); the table is made with the budget raised to 10^6 so that both paths finish.
+
+Then a linear model of ``--linear-states`` (default 150) states: a tank cascade with
+back-mixing (tridiagonal A), fed and measured at the first tank (relative degree 1, 149
+zeros), analysed with MAX_STATES raised to its size (the shipped budget is 20 states).
+
+``--quick`` times the old path only up to n = 8 (at n = 10 it takes minutes). Nothing here
+is asserted by the test suite.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from sympy.core.cache import clear_cache  # noqa: E402
+
+from smcgen import budgets  # noqa: E402
+from smcgen.analysis import analyze_model  # noqa: E402
+from smcgen.analysis.derivative import sympy_reference  # noqa: E402
+from smcgen.errors import SmcgenError  # noqa: E402
+from smcgen.model import load_model_text  # noqa: E402
+
+
+def cstr_chain_yaml(n: int, D: float = 0.5, k: float = 0.2, c_in: float = 2.0) -> str:
+    """n isothermal CSTRs in series, A -> B second order, at their exact steady state."""
+    ops, prev = [], c_in
+    for _ in range(n):
+        prev = (-D + math.sqrt(D * D + 4 * k * D * prev)) / (2 * k)
+        ops.append(prev)
+    states = "".join(f"  c{i + 1}: {c!r}\n" for i, c in enumerate(ops))
+    dyn = "  c1: D*(c_in - c1) - k*c1**2\n" + "".join(
+        f"  c{i + 1}: D*(c{i} - c{i + 1}) - k*c{i + 1}**2\n" for i in range(1, n))
+    return (f"smcgen: 1\nname: cstr_chain_{n}\nparameters:\n  D: {D}\n  k: {k}\n"
+            f"states:\n{states}input:\n  c_in: {c_in}\noutput: c{n}\ndynamics:\n{dyn}")
+
+
+def backmixed_cascade_yaml(n: int, D: float = 1.0, R: float = 0.5, k: float = 0.2) -> str:
+    """n tanks with forward flow D, back-mixing R and a first-order reaction, fed and
+    measured at tank 1; linear, written around the origin (a steady state for u = 0)."""
+    states = "".join(f"  x{i}: 0.0\n" for i in range(1, n + 1))
+    dyn = []
+    for i in range(1, n + 1):
+        inflow = "u" if i == 1 else f"x{i - 1}"
+        back = f" + R*(x{i + 1} - x{i})" if i < n else ""
+        dyn.append(f"  x{i}: D*({inflow} - x{i}){back} - k*x{i}\n")
+    return (f"smcgen: 1\nname: cascade_{n}\nparameters:\n  D: {D}\n  R: {R}\n  k: {k}\n"
+            f"states:\n{states}input:\n  u: 0.0\noutput: x1\ndynamics:\n{''.join(dyn)}")
+
+
+def timed(model, reference: bool):
+    """(seconds, Analysis or the error) of one analysis, from a cleared SymPy cache."""
+    clear_cache()
+    start = time.perf_counter()
+    try:
+        if reference:
+            with sympy_reference():
+                out = analyze_model(model)
+        else:
+            out = analyze_model(model)
+    except SmcgenError as exc:
+        out = exc
+    return time.perf_counter() - start, out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="old path only up to n = 8")
+    ap.add_argument("--max-n", type=int, default=10)
+    ap.add_argument("--linear-states", type=int, default=150)
+    args = ap.parse_args(argv)
+
+    print("CSTR chain, relative degree n (MAX_DERIVED_NODES raised to 10^6):")
+    print(f"{'n':>3} {'before [s]':>11} {'after [s]':>10} {'speed-up':>9}  rho  same lie chain")
+    shipped_nodes = budgets.MAX_DERIVED_NODES
+    budgets.MAX_DERIVED_NODES = 10**6
+    times: dict = {}
+    try:
+        for n in range(2, args.max_n + 1):
+            model = load_model_text(cstr_chain_yaml(n))
+            t_new, an_new = timed(model, reference=False)
+            if args.quick and n > 8:
+                t_old, an_old = math.nan, None
+            else:
+                t_old, an_old = timed(model, reference=True)
+            times[n] = (t_old, t_new)
+            rho = getattr(an_new, "relative_degree", an_new)
+            same = "-" if an_old is None else str(
+                getattr(an_old, "lie", None) == getattr(an_new, "lie", None))
+            print(f"{n:>3} {t_old:>11.2f} {t_new:>10.2f} {t_old / t_new:>9.1f}  {rho!s:>3}  {same}",
+                  flush=True)
+    finally:
+        budgets.MAX_DERIVED_NODES = shipped_nodes
+    if 5 in times and args.max_n in times:
+        hi = args.max_n
+        old = times[hi][0] / times[5][0]
+        new = times[hi][1] / times[5][1]
+        print(f"ratio t({hi})/t(5): before {old:.1f}, after {new:.1f}")
+    if args.max_n >= 10:
+        model = load_model_text(cstr_chain_yaml(10))
+        t_new, out = timed(model, reference=False)
+        print(f"n = 10 with the shipped MAX_DERIVED_NODES: {t_new:.2f} s to "
+              f"{'the refusal' if isinstance(out, SmcgenError) else 'the analysis'}"
+              f"{': ' + str(out)[:60] + ' ...' if isinstance(out, SmcgenError) else ''}")
+
+    n = args.linear_states
+    print(f"\nlinear cascade, {n} states (MAX_STATES raised to {n}):")
+    shipped_states = budgets.MAX_STATES
+    budgets.MAX_STATES = max(n, shipped_states)
+    try:
+        model = load_model_text(backmixed_cascade_yaml(n))
+        t_new, an = timed(model, reference=False)
+    finally:
+        budgets.MAX_STATES = shipped_states
+    if isinstance(an, SmcgenError):
+        print(f"  after: {t_new:.2f} s, refused: {an}")
+    else:
+        print(f"  after: {t_new:.2f} s, relative degree {an.relative_degree}, "
+              f"{len(an.linearization.zeros)} zeros, minimum phase {an.minimum_phase}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
