@@ -21,6 +21,7 @@ import numpy as np
 import sympy as sp
 
 from smcgen import budgets
+from smcgen.analysis import lti
 from smcgen.analysis.bounds import b_min as compute_b_min
 from smcgen.analysis.derivative import Differentiator
 from smcgen.analysis.lie import first_nonvanishing, relative_degree
@@ -31,6 +32,7 @@ from smcgen.analysis.linear import (
     polynomial_roots,
     vector_at,
 )
+from smcgen.analysis.lti import affine_model
 from smcgen.analysis.normal_form import normal_form
 from smcgen.analysis.seom import PsiAnalysis, psi_analysis
 from smcgen.analysis.setpoints import setpoint_sweep
@@ -86,10 +88,15 @@ def _dev_boxes(model: ProcessModel) -> dict:
     return boxes
 
 
-def _steady_state(model: ProcessModel, f, x, notes: list) -> dict | None:
+def _steady_state(model: ProcessModel, f, x, notes: list,
+                  affine: lti.AffineModel | None = None) -> dict | None:
     ss = model.state_space
-    f_abs = [fi + r for fi, r in zip(f, ss.residual)]
-    sol = refine_steady_state(f_abs, x)
+    if affine is not None:             # one linear solve in doubles
+        sol = lti.steady_state(replace(affine, r=affine.r + np.array(
+            [float(r) for r in ss.residual], dtype=float)))
+    else:
+        f_abs = [fi + r for fi, r in zip(f, ss.residual)]
+        sol = refine_steady_state(f_abs, x)
     if sol is None:
         notes.append("the steady state could not be refined by Newton's method from the "
                      "given operating point")
@@ -135,19 +142,30 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
     matching = ("generalized" if (kappa is None or kappa >= rd.rho)
                 and (w is None or w >= rd.rho) else "unmatched")
 
-    A = jacobian_at(f, x, at_op, diff)
-    B = vector_at(g, at_op)
-    C = jacobian_at([h], x, at_op, diff)
-    P = adjugate_numerator(C, A, B)
+    # an affine model of MIN_STATES states or more: numeric linear algebra (lti.py)
+    affine = affine_model(f, g, h, x, diff) if len(x) >= lti.MIN_STATES else None
+    if affine is None:
+        A = jacobian_at(f, x, at_op, diff)
+        B = vector_at(g, at_op)
+        C = jacobian_at([h], x, at_op, diff)
+        P = adjugate_numerator(C, A, B)
+    else:
+        A = B = C = None                # SymPy matrices only where psi_analysis needs them
+        lin_zeros = lti.invariant_zeros(affine.A, affine.B, affine.C)
+        P = lti.zero_polynomial(affine.A, affine.B, affine.C, lin_zeros, rd.rho)
     if not np.any(P):
         raise AnalysisError("the linearization has a zero transfer function (C Adj(sI-A) B = 0):"
                             " the output does not respond to the input at the operating point")
-    An = np.array(A.tolist(), dtype=float)
+    if affine is None:
+        An = np.array(A.tolist(), dtype=float)
+        Bn = np.array(B.tolist(), float).ravel()
+        Cn = np.array(C.tolist(), float).ravel()
+    else:
+        An, Bn, Cn = affine.A, affine.B, affine.C
     poles = tuple(np.sort_complex(np.linalg.eigvals(An).astype(complex)))
-    zeros = tuple(polynomial_roots(P))
+    zeros = tuple(polynomial_roots(P)) if affine is None else tuple(lin_zeros)
     mp = is_hurwitz(zeros)
-    lin = Linearization(An, np.array(B.tolist(), float).ravel(),
-                        np.array(C.tolist(), float).ravel(), poles, zeros, tuple(P))
+    lin = Linearization(An, Bn, Cn, poles, zeros, tuple(P))
 
     nf = None
     if rd.vanishing_at_op:
@@ -169,7 +187,11 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
             notes.append("zero-dynamics eigenvalues differ from the linearization zeros")
 
     ctrl = _controller_section(model, notes)
-    psi = psi_analysis(f, g, x, A, B, zeros, at_op) if not mp and len(x) >= 2 else None
+    psi = None
+    if not mp and len(x) >= 2:
+        if affine is not None:
+            A, B = sp.Matrix(affine.A), sp.Matrix(affine.B)
+        psi = psi_analysis(f, g, x, A, B, zeros, at_op)
     bm = None
     if ss.uncertainty_given and nf is not None:
         region = dev_boxes if model.region else {}
@@ -177,7 +199,7 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
         if bm.value <= 0:
             notes.append(f"b_min = 1 - sup|Δa/a| = {bm.value:.4g} <= 0 over the {bm.over}: the "
                          "uncertainty in the input gain is too large for the sliding law (3.17)")
-    steady = _steady_state(model, f, x, notes)
+    steady = _steady_state(model, f, x, notes, affine)
     sweep = setpoint_sweep(model, f, g, h, x)
     if sweep is not None and sweep.changes:
         notes.append(sweep.summary())

@@ -111,11 +111,12 @@ class Differentiator:
         """``e.xreplace(point)`` (:class:`Substitution`, one memo per point)."""
         if self.reference:
             return sp.sympify(e).xreplace(point)
-        key = tuple(point.items())
-        sub = self._at.get(key)
-        if sub is None:
-            sub = self._at[key] = Substitution(point)
-        return sub(e)
+        hit = self._at.get(id(point))
+        if hit is None or hit[0] is not point:
+            # keyed by identity (the analysis passes one at_op dict around); the dict is
+            # kept so that its id is not reused, and a changed dict is not expected
+            hit = self._at[id(point)] = (point, Substitution(point))
+        return hit[1](e)
 
     def gradient(self, e, x: Sequence[sp.Symbol]) -> list:
         """[∂e/∂x_i]."""

@@ -16,8 +16,8 @@ smcgen.budgets.MAX_DERIVED_NODES ends the analysis with an error naming it
 """
 from __future__ import annotations
 
-from collections.abc import Sequence
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import sympy as sp

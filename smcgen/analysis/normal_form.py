@@ -64,7 +64,11 @@ def _rank(rows: list) -> int:
 
 def _grad0(e, x, at_op, diff: Differentiator | None = None):
     d = Differentiator() if diff is None else diff
-    return [float(d.at(d.diff(e, xi), at_op).evalf(30)) for xi in x]
+    out = []
+    for xi in x:
+        dx = d.diff(e, xi)
+        out.append(0.0 if dx is sp.S.Zero else float(d.at(dx, at_op).evalf(30)))
+    return out
 
 
 def _null_space_candidates(g_nom, x) -> list:
