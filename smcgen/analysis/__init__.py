@@ -8,6 +8,11 @@ and the default desired zeros z⁰ when the output is non-minimum phase; b_min (
 the refined steady state. For transfer functions and matrices: low-order parameters,
 equivalent delay, RGA, pairing and decouplers (ch. 2).
 
+Every derivative is SymPy's, made once per distinct sub-expression
+(:mod:`smcgen.analysis.derivative`); an affine process of :data:`lti.MIN_STATES` states or
+more is linearized, and its zeros and steady state found, in doubles
+(:mod:`smcgen.analysis.lti`; docs/architecture-decisions.md, A-h1).
+
 The analysis is about the process only: what depends on the controller settings — the
 ε zero assignment (4.6)-(4.10) and its redesign (Fig. 4.2), the SEOM's singular time,
 the observer gains (4.56) — is designed by the synthesis (:mod:`smcgen.synthesis.zeros`,
