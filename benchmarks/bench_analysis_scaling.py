@@ -10,9 +10,10 @@ the last concentration as the output (relative degree n), for n = 2..10:
 
 and times ``analyze_model`` on each with the plain ``sympy.diff``/``xreplace`` path of
 before A-h1 (``smcgen.analysis.derivative.sympy_reference``) and with the current one,
-side by side in one process (SymPy's cache cleared before every run, so that neither
-profits from the other), checking that both give the same relative degree and the same
-``lie`` chain. It prints the table and the ratio t(n = 10)/t(n = 5) of each path.
+side by side in one run, each timing in a fresh interpreter (SymPy keeps state between
+two analyses of the same expressions in one process, and the second path timed there
+looked up to 3x faster than it is), checking that both give the same ``lie`` chain
+(``srepr`` digest). It prints the table and the ratio t(n = 10)/t(n = 5) of each path.
 
 L_f^10 h of the 10-tank chain has 440 206 tree nodes, over MAX_DERIVED_NODES (100 000):
 with the shipped budgets the analysis refuses it (the time to that refusal is printed as
@@ -28,14 +29,18 @@ is asserted by the test suite.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import math
+import multiprocessing
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+import sympy as sp  # noqa: E402
 from sympy.core.cache import clear_cache  # noqa: E402
 
 from smcgen import budgets  # noqa: E402
@@ -71,19 +76,35 @@ def backmixed_cascade_yaml(n: int, D: float = 1.0, R: float = 0.5, k: float = 0.
             f"states:\n{states}input:\n  u: 0.0\noutput: x1\ndynamics:\n{''.join(dyn)}")
 
 
-def timed(model, reference: bool):
-    """(seconds, Analysis or the error) of one analysis, from a cleared SymPy cache."""
+def _time_in_child(text: str, reference: bool, max_nodes: int, max_states: int) -> tuple:
+    """(seconds, relative degree or the error, digest of the lie chain) of one analysis, in
+    a fresh interpreter: SymPy keeps state between analyses of the same expressions (object
+    caches, assumptions), which made the second of two paths in one process look faster."""
+    budgets.MAX_DERIVED_NODES = max_nodes
+    budgets.MAX_STATES = max_states
+    analyze_model(load_model_text(cstr_chain_yaml(2)))          # imports, first-call costs
+    model = load_model_text(text)
     clear_cache()
     start = time.perf_counter()
     try:
         if reference:
             with sympy_reference():
-                out = analyze_model(model)
+                an = analyze_model(model)
         else:
-            out = analyze_model(model)
+            an = analyze_model(model)
     except SmcgenError as exc:
-        out = exc
-    return time.perf_counter() - start, out
+        return time.perf_counter() - start, f"refused: {exc}", None
+    seconds = time.perf_counter() - start
+    digest = hashlib.sha256("|".join(sp.srepr(e) for e in an.lie).encode()).hexdigest()
+    summary = (an.relative_degree, len(an.linearization.zeros), an.minimum_phase)
+    return seconds, summary, digest
+
+
+def timed(text: str, reference: bool, max_nodes: int = budgets.MAX_DERIVED_NODES,
+          max_states: int = budgets.MAX_STATES) -> tuple:
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
+        return pool.submit(_time_in_child, text, reference, max_nodes, max_states).result()
 
 
 def main(argv=None) -> int:
@@ -93,53 +114,39 @@ def main(argv=None) -> int:
     ap.add_argument("--linear-states", type=int, default=150)
     args = ap.parse_args(argv)
 
-    print("CSTR chain, relative degree n (MAX_DERIVED_NODES raised to 10^6):")
+    print("CSTR chain, relative degree n (MAX_DERIVED_NODES raised to 10^6; each timing in a "
+          "fresh interpreter):")
     print(f"{'n':>3} {'before [s]':>11} {'after [s]':>10} {'speed-up':>9}  rho  same lie chain")
-    shipped_nodes = budgets.MAX_DERIVED_NODES
-    budgets.MAX_DERIVED_NODES = 10**6
     times: dict = {}
-    try:
-        for n in range(2, args.max_n + 1):
-            model = load_model_text(cstr_chain_yaml(n))
-            t_new, an_new = timed(model, reference=False)
-            if args.quick and n > 8:
-                t_old, an_old = math.nan, None
-            else:
-                t_old, an_old = timed(model, reference=True)
-            times[n] = (t_old, t_new)
-            rho = getattr(an_new, "relative_degree", an_new)
-            same = "-" if an_old is None else str(
-                getattr(an_old, "lie", None) == getattr(an_new, "lie", None))
-            print(f"{n:>3} {t_old:>11.2f} {t_new:>10.2f} {t_old / t_new:>9.1f}  {rho!s:>3}  {same}",
-                  flush=True)
-    finally:
-        budgets.MAX_DERIVED_NODES = shipped_nodes
+    for n in range(2, args.max_n + 1):
+        text = cstr_chain_yaml(n)
+        t_new, got_new, lie_new = timed(text, False, max_nodes=10**6)
+        if args.quick and n > 8:
+            t_old, lie_old = math.nan, None
+        else:
+            t_old, _, lie_old = timed(text, True, max_nodes=10**6)
+        times[n] = (t_old, t_new)
+        rho = got_new[0] if isinstance(got_new, tuple) else got_new
+        same = "-" if lie_old is None else str(lie_old == lie_new)
+        print(f"{n:>3} {t_old:>11.2f} {t_new:>10.2f} {t_old / t_new:>9.1f}  {rho!s:>3}  {same}",
+              flush=True)
     if 5 in times and args.max_n in times:
         hi = args.max_n
-        old = times[hi][0] / times[5][0]
-        new = times[hi][1] / times[5][1]
-        print(f"ratio t({hi})/t(5): before {old:.1f}, after {new:.1f}")
+        print(f"ratio t({hi})/t(5): before {times[hi][0] / times[5][0]:.1f}, "
+              f"after {times[hi][1] / times[5][1]:.1f}")
     if args.max_n >= 10:
-        model = load_model_text(cstr_chain_yaml(10))
-        t_new, out = timed(model, reference=False)
+        t_new, got, _ = timed(cstr_chain_yaml(10), False)
         print(f"n = 10 with the shipped MAX_DERIVED_NODES: {t_new:.2f} s to "
-              f"{'the refusal' if isinstance(out, SmcgenError) else 'the analysis'}"
-              f"{': ' + str(out)[:60] + ' ...' if isinstance(out, SmcgenError) else ''}")
+              f"{got[:70] + ' ...' if isinstance(got, str) else 'the analysis'}")
 
     n = args.linear_states
     print(f"\nlinear cascade, {n} states (MAX_STATES raised to {n}):")
-    shipped_states = budgets.MAX_STATES
-    budgets.MAX_STATES = max(n, shipped_states)
-    try:
-        model = load_model_text(backmixed_cascade_yaml(n))
-        t_new, an = timed(model, reference=False)
-    finally:
-        budgets.MAX_STATES = shipped_states
-    if isinstance(an, SmcgenError):
-        print(f"  after: {t_new:.2f} s, refused: {an}")
+    t_new, got, _ = timed(backmixed_cascade_yaml(n), False, max_states=max(n, budgets.MAX_STATES))
+    if isinstance(got, str):
+        print(f"  after: {t_new:.2f} s, {got}")
     else:
-        print(f"  after: {t_new:.2f} s, relative degree {an.relative_degree}, "
-              f"{len(an.linearization.zeros)} zeros, minimum phase {an.minimum_phase}")
+        print(f"  after: {t_new:.2f} s, relative degree {got[0]}, {got[1]} zeros, "
+              f"minimum phase {got[2]}")
     return 0
 
 
