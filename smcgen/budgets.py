@@ -54,8 +54,12 @@ MAX_DEGREE
 Analysis stage (:mod:`smcgen.analysis`, :mod:`smcgen.symbolic`)
 
 MAX_STATES
-    Most states of a state-space process. The zero polynomial and the normal
-    form are computed symbolically; 20 is far above the thesis's 3.
+    Most states of a nonlinear state-space process. The zero polynomial and the
+    normal form are computed symbolically; 20 is far above the thesis's 3.
+MAX_LINEAR_STATES
+    Most states of an affine (linear) process, whose zeros, zero polynomial and
+    steady state come from numeric linear algebra (decision 89): 150 states take
+    seconds.
 MAX_DERIVED_NODES
     Largest derived expression: a Lie derivative L_f^k h, L_g L_f^k h, Ψ_j.
     Repeated differentiation multiplies the size; every later step (testing
@@ -108,6 +112,7 @@ __all__ = [
     "MAX_EXPR_DEPTH",
     "MAX_DEGREE",
     "MAX_STATES",
+    "MAX_LINEAR_STATES",
     "MAX_DERIVED_NODES",
     "MAX_EXPANDED_TERMS",
     "MAX_SIMPLIFY_NODES",
@@ -133,6 +138,7 @@ MAX_EXPR_DEPTH = 120
 MAX_DEGREE = 1000
 
 MAX_STATES = 20
+MAX_LINEAR_STATES = 200
 MAX_DERIVED_NODES = 100_000
 MAX_EXPANDED_TERMS = 20_000
 MAX_SIMPLIFY_NODES = 600

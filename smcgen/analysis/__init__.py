@@ -8,6 +8,11 @@ and the default desired zeros z⁰ when the output is non-minimum phase; b_min (
 the refined steady state. For transfer functions and matrices: low-order parameters,
 equivalent delay, RGA, pairing and decouplers (ch. 2).
 
+Every derivative is SymPy's, made once per distinct sub-expression
+(:mod:`smcgen.analysis.derivative`); an affine process of :data:`lti.MIN_STATES` states or
+more is linearized, and its zeros and steady state found, in doubles
+(:mod:`smcgen.analysis.lti`; docs/architecture-decisions.md, decision 89).
+
 The analysis is about the process only: what depends on the controller settings — the
 ε zero assignment (4.6)-(4.10) and its redesign (Fig. 4.2), the SEOM's singular time,
 the observer gains (4.56) — is designed by the synthesis (:mod:`smcgen.synthesis.zeros`,
@@ -21,8 +26,10 @@ import numpy as np
 import sympy as sp
 
 from smcgen import budgets
+from smcgen.analysis import lti
 from smcgen.analysis.bounds import b_min as compute_b_min
 from smcgen.analysis.bounds import certified_requested
+from smcgen.analysis.derivative import Differentiator
 from smcgen.analysis.lie import first_nonvanishing, relative_degree
 from smcgen.analysis.linear import (
     adjugate_numerator,
@@ -31,6 +38,7 @@ from smcgen.analysis.linear import (
     polynomial_roots,
     vector_at,
 )
+from smcgen.analysis.lti import affine_model
 from smcgen.analysis.normal_form import normal_form
 from smcgen.analysis.seom import PsiAnalysis, psi_analysis
 from smcgen.analysis.setpoints import setpoint_sweep
@@ -96,10 +104,15 @@ def _dev_boxes(model: ProcessModel) -> dict:
     return boxes
 
 
-def _steady_state(model: ProcessModel, f, x, notes: list) -> dict | None:
+def _steady_state(model: ProcessModel, f, x, notes: list,
+                  affine: lti.AffineModel | None = None) -> dict | None:
     ss = model.state_space
-    f_abs = [fi + r for fi, r in zip(f, ss.residual)]
-    sol = refine_steady_state(f_abs, x)
+    if affine is not None:             # one linear solve in doubles
+        sol = lti.steady_state(replace(affine, r=affine.r + np.array(
+            [float(r) for r in ss.residual], dtype=float)))
+    else:
+        f_abs = [fi + r for fi, r in zip(f, ss.residual)]
+        sol = refine_steady_state(f_abs, x)
     if sol is None:
         notes.append("the steady state could not be refined by Newton's method from the "
                      "given operating point")
@@ -110,10 +123,10 @@ def _steady_state(model: ProcessModel, f, x, notes: list) -> dict | None:
 def _check_budgets(model: ProcessModel) -> None:
     """The state and uncertain-parameter counts the analysis is bounded for (docs/budgets.md)."""
     n = len(model.state_space.states)
-    if n > budgets.MAX_STATES:
+    if n > budgets.MAX_LINEAR_STATES:
         raise BudgetExceeded(f"the process has {n} states, over the budget of "
-                             f"{budgets.MAX_STATES} (smcgen.budgets.MAX_STATES) for the "
-                             "symbolic analysis; reduce the model")
+                             f"{budgets.MAX_LINEAR_STATES} (smcgen.budgets.MAX_LINEAR_STATES) "
+                             "even for an affine model; reduce the model")
     k = len(model.uncertain)
     if 2 ** k > budgets.MAX_UNCERTAIN_CORNERS:
         raise BudgetExceeded(f"{k} uncertain parameters span 2^{k} corners, over the budget "
@@ -134,28 +147,46 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
     dev_boxes = _dev_boxes(model)
     boxes = {**dev_boxes, **unc_boxes}
 
-    rd = relative_degree(h, f, g, x, boxes, at_op)
+    diff = Differentiator()            # one memo for every derivative of f, g, h below
+    if len(x) > budgets.MAX_STATES and affine_model(f, g, h, x, diff) is None:
+        raise BudgetExceeded(f"the process has {len(x)} states, over the budget of "
+                             f"{budgets.MAX_STATES} (smcgen.budgets.MAX_STATES) for the "
+                             "symbolic analysis of a nonlinear model (an affine one may have "
+                             f"up to {budgets.MAX_LINEAR_STATES}); reduce the model")
+    rd = relative_degree(h, f, g, x, boxes, at_op, diff)
     if rd.vanishing_at_op:
         notes.append(f"L_g L_f^{rd.rho - 1} h is not identically zero but vanishes at the "
                      "operating point: the relative degree is not defined there")
-    kappa = first_nonvanishing(rd.lf, df, x, boxes, f, "Δf") if ss.uncertainty_given else None
-    w = first_nonvanishing(rd.lf, dg, x, boxes, f, "Δg") if ss.uncertainty_given else None
+    kappa = (first_nonvanishing(rd.lf, df, x, boxes, f, "Δf", diff) if ss.uncertainty_given
+             else None)
+    w = first_nonvanishing(rd.lf, dg, x, boxes, f, "Δg", diff) if ss.uncertainty_given else None
     matching = ("generalized" if (kappa is None or kappa >= rd.rho)
                 and (w is None or w >= rd.rho) else "unmatched")
 
-    A = jacobian_at(f, x, at_op)
-    B = vector_at(g, at_op)
-    C = jacobian_at([h], x, at_op)
-    P = adjugate_numerator(C, A, B)
+    # an affine model of MIN_STATES states or more: numeric linear algebra (lti.py)
+    affine = affine_model(f, g, h, x, diff) if len(x) >= lti.MIN_STATES else None
+    if affine is None:
+        A = jacobian_at(f, x, at_op, diff)
+        B = vector_at(g, at_op)
+        C = jacobian_at([h], x, at_op, diff)
+        P = adjugate_numerator(C, A, B)
+    else:
+        A = B = C = None                # SymPy matrices only where psi_analysis needs them
+        lin_zeros = lti.invariant_zeros(affine.A, affine.B, affine.C)
+        P = lti.zero_polynomial(affine.A, affine.B, affine.C, lin_zeros, rd.rho)
     if not np.any(P):
         raise AnalysisError("the linearization has a zero transfer function (C Adj(sI-A) B = 0):"
                             " the output does not respond to the input at the operating point")
-    An = np.array(A.tolist(), dtype=float)
+    if affine is None:
+        An = np.array(A.tolist(), dtype=float)
+        Bn = np.array(B.tolist(), float).ravel()
+        Cn = np.array(C.tolist(), float).ravel()
+    else:
+        An, Bn, Cn = affine.A, affine.B, affine.C
     poles = tuple(np.sort_complex(np.linalg.eigvals(An).astype(complex)))
-    zeros = tuple(polynomial_roots(P))
+    zeros = tuple(polynomial_roots(P)) if affine is None else tuple(lin_zeros)
     mp = is_hurwitz(zeros)
-    lin = Linearization(An, np.array(B.tolist(), float).ravel(),
-                        np.array(C.tolist(), float).ravel(), poles, zeros, tuple(P),
+    lin = Linearization(An, Bn, Cn, poles, zeros, tuple(P),
                         tuple(ss.states), ss.input, _output_name(model), float(model.delay))
 
     nf = None
@@ -165,7 +196,7 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
     else:
         try:
             nf = normal_form(rd.lf, rd.rho, f, g, df, dg, x, ss.eta, at_op, boxes,
-                             fallback=mp)
+                             fallback=mp, diff=diff)
             if nf.note:
                 notes.append(nf.note)
         except AnalysisError as exc:
@@ -178,7 +209,11 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
             notes.append("zero-dynamics eigenvalues differ from the linearization zeros")
 
     ctrl = _controller_section(model, notes)
-    psi = psi_analysis(f, g, x, A, B, zeros, at_op) if not mp and len(x) >= 2 else None
+    psi = None
+    if not mp and len(x) >= 2:
+        if affine is not None:
+            A, B = sp.Matrix(affine.A), sp.Matrix(affine.B)
+        psi = psi_analysis(f, g, x, A, B, zeros, at_op)
     bm = None
     if ss.uncertainty_given and nf is not None:
         region = dev_boxes if model.region else {}
@@ -191,7 +226,7 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
             notes.append(f"bounds: certified: the guaranteed lower bound of b_min is "
                          f"{bm.certified.value:.4g} <= 0 over the {bm.over}: the sliding "
                          "condition (3.17) is not guaranteed")
-    steady = _steady_state(model, f, x, notes)
+    steady = _steady_state(model, f, x, notes, affine)
     sweep = setpoint_sweep(model, f, g, h, x)
     if sweep is not None and sweep.changes:
         notes.append(sweep.summary())

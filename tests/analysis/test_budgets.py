@@ -138,11 +138,16 @@ def test_lie_derivatives_over_budget_end_the_analysis(monkeypatch):
 
 
 def test_too_many_states_or_uncertain_corners():
-    n = budgets.MAX_STATES + 1
+    n = budgets.MAX_STATES + 1                   # nonlinear: the symbolic budget
+    states = ", ".join(f"x{i}: 0" for i in range(n))
+    dyn = ", ".join(f"x{i}: -x{i} - x{i}**3" + (" + u" if i == 0 else "") for i in range(n))
+    _refused(f"smcgen: 1\nname: m\nstates: {{{states}}}\ninput: {{u: 0}}\noutput: x0\n"
+             f"dynamics: {{{dyn}}}\n", "MAX_STATES", error=AnalysisError)
+    n = budgets.MAX_LINEAR_STATES + 1            # affine: the numeric path's budget
     states = ", ".join(f"x{i}: 0" for i in range(n))
     dyn = ", ".join(f"x{i}: -x{i}" + (" + u" if i == 0 else "") for i in range(n))
     _refused(f"smcgen: 1\nname: m\nstates: {{{states}}}\ninput: {{u: 0}}\noutput: x0\n"
-             f"dynamics: {{{dyn}}}\n", "MAX_STATES", error=AnalysisError)
+             f"dynamics: {{{dyn}}}\n", "MAX_LINEAR_STATES", error=AnalysisError)
     k = budgets.MAX_UNCERTAIN_CORNERS.bit_length()       # 2**k corners > the budget
     unc = ", ".join(f"e{i}: {{nominal: 0, range: [-1, 1]}}" for i in range(k))
     _refused(HEAD + f"uncertain: {{{unc}}}\ndynamics: {{x: -(x - x_op) + u}}\n",
