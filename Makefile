@@ -48,3 +48,6 @@ regenerate: install
 bench: install
 	.venv/bin/python benchmarks/bench_ch3.py
 	.venv/bin/python benchmarks/bench_ch5_montecarlo.py
+	.venv/bin/python benchmarks/bench_analysis_scaling.py
+	.venv/bin/python benchmarks/bench_montecarlo_parallel.py
+	.venv/bin/python benchmarks/bench_compiled_baselines.py
