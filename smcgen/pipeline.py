@@ -14,7 +14,7 @@ import hashlib
 import json
 from pathlib import Path
 
-from smcgen.errors import AnalysisError, CodegenError, SynthesisError
+from smcgen.errors import AnalysisError, CodegenError, ModelError, SynthesisError
 from smcgen.version import __version__
 
 __all__ = ["load_model", "analyze", "design", "analysis_json", "analysis_text", "synthesize",
@@ -332,7 +332,7 @@ def export_fmu(model, out_dir, overrides=None, compiler=None) -> Path:
     >>> fmu.name, sorted(zipfile.ZipFile(fmu).namelist())[:2]
     ('ch3_cstr.fmu', ['binaries/linux64/ch3_cstr.so', 'modelDescription.xml'])
     """
-    from smcgen.codegen.fmi import FmuInterface, emit_fmu_files
+    from smcgen.codegen.fmi import FmuInterface, duplicate_name, emit_fmu_files, variable_names
     from smcgen.runtime.fmu import build_fmu
     if isinstance(model, (str, Path)):
         model = load_model(model)
@@ -347,6 +347,12 @@ def export_fmu(model, out_dir, overrides=None, compiler=None) -> Path:
         output, output_op, output_unit = "y", 0.0, units.get("y")
     iface = FmuInterface(units=units, output=output, output_op=output_op,
                          output_unit=output_unit, description=model.title)
+    clash = duplicate_name(variable_names(gen, iface))
+    if clash is not None:
+        raise ModelError(f"the FMU would have two variables named '{clash}': a state or the "
+                         "input has the name of one of the FMU's own variables (status, "
+                         "setpoint, setpoint_i, or the input's INPUTj for a transfer matrix); "
+                         "rename it", None, model.where("states"))
     return build_fmu(gen, emit_fmu_files(gen, iface), out_dir, compiler)
 
 

@@ -35,7 +35,8 @@ from smcgen.errors import CodegenError
 from smcgen.ir import GeneratedCode
 from smcgen.schemes import Status
 
-__all__ = ["FmuInterface", "emit_fmu_files", "seconds_per_time_unit", "fmu_guid"]
+__all__ = ["FmuInterface", "emit_fmu_files", "seconds_per_time_unit", "fmu_guid",
+           "variable_names", "duplicate_name"]
 
 #: time_unit spellings with their length in seconds (FMI time is conventionally seconds)
 _SECONDS = {"s": 1.0, "sec": 1.0, "second": 1.0, "seconds": 1.0,
@@ -95,7 +96,8 @@ def _variables(gen: GeneratedCode, iface: FmuInterface) -> tuple[list, dict]:
     for i, m in enumerate(measured):
         unit = units.get(m) or (units.get("y") if tf else None)
         out.append((m, i, "input", {"causality": "input", "variability": "continuous",
-                                    "description": f"measured {m}{_in(unit)}, absolute"},
+                                    "description": f"measured {m}{_in(unit)}, "
+                                    + ("deviation units" if tf else "absolute")},
                     {"start": float(op.get(m, 0.0)), "unit": unit}))
     u_name = man["input"]
     u_op = float(const.get("UOP", op.get(u_name, 0.0)))
@@ -134,6 +136,30 @@ def _variables(gen: GeneratedCode, iface: FmuInterface) -> tuple[list, dict]:
     return out, facts
 
 
+def variable_names(gen: GeneratedCode, iface: FmuInterface) -> list:
+    """The FMU's variable names in model-description order (``status`` last)."""
+    return [v[0] for v in _variables(gen, iface)[0]] + ["status"]
+
+
+def duplicate_name(names: list) -> str | None:
+    """The first name that occurs twice, or None."""
+    seen: set = set()
+    for n in names:
+        if n in seen:
+            return n
+        seen.add(n)
+    return None
+
+
+def _check_unique(names: list) -> None:
+    """FMI variable names are unique (FMI 2.0 §2.2.7): a model state or input called like
+    one of the FMU's own variables (``status``, ``setpoint``, ...) is refused by name."""
+    n = duplicate_name(names)
+    if n is not None:
+        raise CodegenError(f"the FMU would have two variables named '{n}'; rename the state "
+                           "or input")
+
+
 def _in(unit: str | None) -> str:
     return f" in {unit}" if unit else ""
 
@@ -151,7 +177,9 @@ def _xml(gen: GeneratedCode, iface: FmuInterface, variables: list, step: float,
     title = str(settings.get("title", name))
     root = ET.Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": title, "guid": fmu_guid(man["law_hash"]),
-        "description": iface.description or f"{man['scheme']} controller of {name}",
+        "description": (iface.description or f"{man['scheme']} controller of {name}")
+        + ("" if seconds is not None else
+           f" (FMI time in the model's time unit: {settings.get('time_unit', '')})"),
         "generationTool": f"smcgen {man['smcgen']}", "variableNamingConvention": "flat",
         "numberOfEventIndicators": "0"})
     cs = ET.SubElement(root, "CoSimulation", {
@@ -187,18 +215,19 @@ def _xml(gen: GeneratedCode, iface: FmuInterface, variables: list, step: float,
     outs = ET.SubElement(ms, "Outputs")
     for index in outputs:        # sampled: an output moves only in fmi2DoStep, no feedthrough
         ET.SubElement(outs, "Unknown", {"index": str(index), "dependencies": ""})
-    time_doc = ("seconds" if seconds is not None else
-                f"the model's time unit ({settings.get('time_unit', '')})")
+    # the comment holds no user text (a comment cannot be escaped, only refused); the time
+    # unit is named in the description attribute, which ElementTree escapes
+    time_doc = "seconds" if seconds is not None else "the model's time unit"
     root.insert(0, ET.Comment(f" smcgen {man['smcgen']} {name}, law hash {man['law_hash']};"
-                              f" FMI time in {time_doc} ".replace("--", "- -")))
+                              f" FMI time in {time_doc} "))
     ET.indent(root)
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, "utf-8") + b"\n"
 
 
 def _apply_setpoints(name: str, facts: dict) -> str:
     if facts["multi"]:
-        return (f"    int i;\n    for (i = 0; i < NR; ++i) {{\n"
-                f"        rc = {name}_set_setpoint(&c->s, i, c->r[i]);\n"
+        return (f"    for (k = 0; k < NR; ++k) {{\n"
+                f"        rc = {name}_set_setpoint(&c->s, k, c->r[k]);\n"
                 f"        if (rc != 0) return fail(c, \"setpoint refused by the controller\");\n"
                 f"    }}")
     return (f"    rc = {name}_set_setpoint(&c->s, c->r[0]);\n"
@@ -217,6 +246,7 @@ def emit_fmu_files(gen: GeneratedCode, iface: FmuInterface) -> dict:
     seconds = seconds_per_time_unit(str(settings.get("time_unit", "")))
     step = ts * (seconds or 1.0)
     variables, facts = _variables(gen, iface)
+    _check_unique([v[0] for v in variables] + ["status"])
     src = template("fmi2_cs.c.tmpl").substitute(
         name=name, version=comment(man["smcgen"]), law_hash=comment(man["law_hash"]),
         title=comment(settings.get("title", name), "title"),

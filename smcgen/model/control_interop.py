@@ -71,7 +71,7 @@ def _element(num: list[float], den: list[float], theta: float) -> dict:
         if len(den) == 3 and den[0] / den[-1] > 0 and den[1] / den[-1] > 0:
             tau = math.sqrt(den[0] / den[-1])
             return {"K": k, "tau": tau, "zeta": den[1] / den[-1] / (2 * tau), "theta": theta}
-    if len(num) == 2 and len(den) == 3:
+    if len(num) == 2 and len(den) == 3 and den[1] / den[0] > 0 and den[2] / den[0] > 0:
         return {"b2": -num[0] / den[0], "b1": num[1] / den[0], "a2": den[1] / den[0],
                 "a1": den[2] / den[0], "theta": theta}
     return {"num": num, "den": den, "theta": theta}

@@ -63,7 +63,15 @@ def compile_baselines(baselines: dict, law, pm, folder) -> BaselineRunners:
     out = BaselineRunners()
     folder = Path(folder).resolve()
     ny = int(law.int_constants["NY"])
+    reads_output = list(law.measured) == ["y"] or pm is None
     for label, ctrl in baselines.items():
+        if not reads_output and not getattr(ctrl, "reads_states", False):
+            # the runner feeds the controller's measured states; an output-feedback
+            # baseline would read the first of them as the output
+            out.runners[label] = None
+            out.notes[label] = (f"{label} reads the output and the controller measures "
+                                f"{', '.join(law.measured)}: Python loop on the output")
+            continue
         try:
             # named by the hash of its sources (generated under a fixed name first), so a
             # changed baseline never reuses a library already loaded under the same path

@@ -113,6 +113,8 @@ def test_model_from_control_errors(sys, kw, message):
     ([-0.5, 1.0], [4.0, 4.0, 1.0], "SOPDT_ZERO"),
     ([1.0], [1.0, 5.0, 10.0, 10.0, 5.0, 1.0], "RATIONAL"),
     ([1.0], [1.0, 0.0], "RATIONAL"),                       # an integrator has no named form
+    ([1.0, 1.0], [1.0, 1.0, 0.0], "RATIONAL"),             # ... nor one with a zero
+    ([1.0, 1.0], [1.0, -1.0, 2.0], "RATIONAL"),            # unstable: not the SOPDT of (2.20)
 ])
 def test_named_forms_keep_the_transfer_function(num, den, form):
     """The named form of §2 chosen for a low-order element has the object's own poles,

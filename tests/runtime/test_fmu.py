@@ -229,6 +229,7 @@ def test_fmu_state_round_trip(built):
 def test_export_is_deterministic_and_escapes_the_title(tmp_path):
     text = (MODELS / "ex2_1_fopdt.yaml").read_text()
     text = text.replace("title:", 'title: "a <b> & \\"c\\" -- ]]>"  #', 1)
+    text = text.replace("time_unit: min", 'time_unit: "a---b-"', 1)   # not a known unit
     path = tmp_path / "ex2_1_fopdt.yaml"
     path.write_text(text)
     a = export_fmu(path, tmp_path / "a").read_bytes()
@@ -236,7 +237,22 @@ def test_export_is_deterministic_and_escapes_the_title(tmp_path):
     assert a == b
     fmu = tmp_path / "a" / "ex2_1_fopdt.fmu"
     assert validate_fmu(str(fmu)) == []
-    assert read_model_description(str(fmu)).modelName == 'a <b> & "c" -- ]]>'
+    md = read_model_description(str(fmu))
+    assert md.modelName == 'a <b> & "c" -- ]]>'
+    assert md.description.endswith("time unit: a---b-)")
+    import xml.dom.minidom
+    with zipfile.ZipFile(fmu) as zf:                      # well-formed, comments included
+        xml.dom.minidom.parseString(zf.read("modelDescription.xml"))
+
+
+def test_a_state_named_like_an_fmu_variable_is_refused(tmp_path):
+    from smcgen.errors import ModelError
+    text = (MODELS / "ch3_cstr.yaml").read_text()
+    path = tmp_path / "ch3_cstr.yaml"
+    path.write_text(text.replace("x1", "status"))
+    with pytest.raises(ModelError, match="two variables named 'status'"):
+        export_fmu(path, tmp_path / "out")
+    assert not (tmp_path / "out" / "ch3_cstr.fmu").exists()
 
 
 DRIVER = textwrap.dedent("""\
@@ -310,8 +326,9 @@ DRIVER = textwrap.dedent("""\
         fmi2FreeFMUstate(c, &s1);
         fmi2FreeFMUstate(c, &s2);
         free(blob);
-        fmi2Reset(c);
-        fmi2Terminate(c);
+        bad |= fmi2Terminate(c) != 0;
+        bad |= fmi2Reset(c) != 0;
+        bad |= fmi2Terminate(c) == 0;        /* not initialized after the reset */
         fmi2FreeInstance(c);
         return bad ? 5 : 0;
     }

@@ -37,6 +37,9 @@ DEFAULTS = {"Kp": 6.0, "Ki": 0.2, "Kd": 0.5, "lambda": 2.0, "gamma": [0.01, 0.1,
 class PidSmc:
     """``step(y) -> u`` in absolute units, like the generated controllers."""
 
+    #: it reads the controller's measured states (the others read the output)
+    reads_states = True
+
     def __init__(self, an, law, gamma: float, settings=None):
         cfg = {**DEFAULTS, **dict(settings or {})}
         model = an.model
