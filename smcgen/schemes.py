@@ -31,7 +31,7 @@ from importlib import import_module
 from smcgen.errors import SynthesisError
 from smcgen.ir import ProcessKind
 
-__all__ = ["SchemeName", "Status", "Scheme", "REGISTRY", "get_scheme", "scheme_names",
+__all__ = ["SchemeName", "Status", "Tunable", "Scheme", "REGISTRY", "get_scheme", "scheme_names",
            "BASELINES", "MATRIX_BASELINES"]
 
 
@@ -103,6 +103,30 @@ _STATUS_SHORT = {"BAD_MEASUREMENT": "bad measurement held", "SATURATED": "satura
                  "A_GUARD": "division guard", "BLEND_HELD": "SEOM blend held"}
 
 
+@dataclass(frozen=True)
+class Tunable:
+    """One setting ``smcgen tune`` may change (docs/tuning.md, Automatic tuning).
+
+    ``path`` is the dotted key under ``controller:``; the value tried is the untuned design's
+    (the resolved setting, derived or written) changed by a factor a in [``low``, ``high``],
+    searched in log a. ``rule`` says how a acts: ``scale`` multiplies the number (or every
+    number of a list); ``roots`` scales every root of the sliding polynomial by a (c_i times
+    a^(degree - i), the integral root included when integral action is on), so the
+    surface's shape is kept and only its rate changes.
+
+    Examples
+    --------
+    >>> Tunable("beta", "scale", doc="boundary layer").low
+    0.2
+    """
+
+    path: str
+    rule: str = "scale"
+    low: float = 0.2
+    high: float = 5.0
+    doc: str = ""
+
+
 def _resolve(ref: str):
     module, _, attr = ref.partition(":")
     return getattr(import_module(module), attr)
@@ -130,6 +154,7 @@ class Scheme:
     template: str
     reference: str
     note: str = ""                   # appended to the thesis citation in NAME.c's first line
+    tunables: tuple = ()             # the Tunable settings of ``smcgen tune``
 
     def settings_class(self):
         """The frozen dataclass of the scheme's settings."""
@@ -158,41 +183,65 @@ _SET = "smcgen.settings"
 _EMIT = "smcgen.codegen.emitters"
 _REF = "smcgen.runtime.reference"
 
+# What `smcgen tune` changes: the rates and gains that trade speed against command activity.
+# Structural choices (scheme, predictor, integral on or off, observer, bounds, which are facts
+# of the uncertainty, not knobs) stay the user's.
+_SURFACE = Tunable("sliding.c", "roots", doc="surface rate: every root of the sliding "
+                   "polynomial scaled by a (rho >= 2, or with integral action)")
+_NONLINEAR = (
+    _SURFACE,
+    Tunable("beta", doc="boundary layer (delta unit)"),
+    Tunable("gain.k0", doc="initial/base adaptive gain k^(0) (1/time)"),
+    Tunable("gain.gamma", doc="adaptation rate gamma~ of (3.22)"),
+    Tunable("integral.gain", doc="integral rate lambda_I (1/time), when integral action is on"),
+)
+_LINEAR = (_SURFACE, Tunable("alpha", doc="reaching gain alpha (2.15, 2.27)"),
+           Tunable("beta", doc="boundary layer (delta unit)"))
+
 #: Every implemented scheme, in the order of the thesis' chapters 3, 4, 2, 5, then beyond it.
 REGISTRY: dict[SchemeName, Scheme] = {s.name: s for s in (
     Scheme(SchemeName.ADAPTIVE, "predictor + adaptive-gain sliding mode control",
            "ch. 3, eqs. (3.14)-(3.23)", frozenset({_SS}), True, False,
            f"{_SET}:AdaptiveSettings", "smcgen.synthesis.adaptive:synthesize_adaptive",
-           f"{_EMIT}:emit_nonlinear", "nonlinear_smc.c.tmpl", f"{_REF}:ReferenceController"),
+           f"{_EMIT}:emit_nonlinear", "nonlinear_smc.c.tmpl", f"{_REF}:ReferenceController",
+           tunables=_NONLINEAR),
     Scheme(SchemeName.SEOM, "adaptive SMC on a statically equivalent output",
            "ch. 4, eqs. (4.4)-(4.34)", frozenset({_SS}), True, False,
            f"{_SET}:SeomSettings", "smcgen.synthesis.seom:synthesize_seom",
            f"{_EMIT}:emit_nonlinear", "nonlinear_smc.c.tmpl", f"{_REF}:ReferenceController",
-           note=" on the statically equivalent output, ch. 4"),
+           note=" on the statically equivalent output, ch. 4", tunables=_NONLINEAR),
     Scheme(SchemeName.SOPDT, "SMC on a second-order-plus-dead-time model",
            "§2.1, eqs. (2.2)-(2.19)", frozenset({_SS, _TF}), True, False,
            f"{_SET}:LinearSettings", "smcgen.synthesis.linear:synthesize_linear",
-           f"{_EMIT}:emit_linear", "linear_smc.c.tmpl", f"{_REF}:LinearReference"),
+           f"{_EMIT}:emit_linear", "linear_smc.c.tmpl", f"{_REF}:LinearReference",
+           tunables=_LINEAR),
     Scheme(SchemeName.FOPDT, "SMC on a first-order-plus-dead-time model",
            "§2.1, eqs. (2.23)-(2.31)", frozenset({_SS, _TF}), True, False,
            f"{_SET}:LinearSettings", "smcgen.synthesis.linear:synthesize_linear",
-           f"{_EMIT}:emit_linear", "linear_smc.c.tmpl", f"{_REF}:LinearReference"),
+           f"{_EMIT}:emit_linear", "linear_smc.c.tmpl", f"{_REF}:LinearReference",
+           tunables=_LINEAR),
     Scheme(SchemeName.DECENTRALIZED, "decentralized FOPDT SMC loops with static decouplers",
            "§2.2, eqs. (2.32)-(2.39)", frozenset({_TM}), True, True,
            f"{_SET}:DecentralizedSettings",
            "smcgen.synthesis.decentralized:synthesize_decentralized",
            f"{_EMIT}:emit_decentralized", "decentralized_smc.c.tmpl",
-           f"{_REF}:DecentralizedReference"),
+           f"{_REF}:DecentralizedReference", tunables=_LINEAR),
     Scheme(SchemeName.NFC, "SMC blended with a neural fuzzy controller",
            "ch. 5, eqs. (5.17)-(5.50)", frozenset({_SS}), True, False,
            f"{_SET}:NfcSettings", "smcgen.synthesis.nfc:synthesize_nfc",
-           f"{_EMIT}:emit_nfc", "nfc_smc.c.tmpl", "smcgen.runtime.nfc_reference:NfcReference"),
+           f"{_EMIT}:emit_nfc", "nfc_smc.c.tmpl", "smcgen.runtime.nfc_reference:NfcReference",
+           tunables=(_SURFACE, Tunable("gamma", doc="reaching margin gamma of (5.18)"),
+                     Tunable("nfc.alpha", doc="input scalings of M (5.22), both by a"),
+                     Tunable("nfc.psi", doc="blend width psi (5.49), delta unit"))),
     Scheme(SchemeName.NMP, "SMC on a minimum-phase auxiliary output with an outer integral "
            "loop (non-minimum-phase processes)", "h_e (4.4)-(4.10), ch. 3 law (3.22)-(3.23); "
            "beyond the thesis", frozenset({_SS}), True, False,
            f"{_SET}:NmpSettings", "smcgen.synthesis.nmp:synthesize_nmp",
            f"{_EMIT}:emit_nonlinear", "nmp_smc.c.tmpl", f"{_REF}:NmpReference",
-           note=" on the auxiliary output h_e for all time, with an outer integral loop"),
+           note=" on the auxiliary output h_e for all time, with an outer integral loop",
+           tunables=_NONLINEAR[:4] + (Tunable("nmp.outer_gain", low=0.2, high=1.5,
+                                              doc="outer integral gain k_I (1/time); above "
+                                              "1.5x the rule it nears half the RHP zero"),)),
 )}
 
 

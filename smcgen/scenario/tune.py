@@ -1,0 +1,524 @@
+"""Automatic tuning: a scheme's tunable settings optimised over the Monte-Carlo ensemble.
+
+In: a :class:`~smcgen.ir.ProcessModel`, a scenario and a :class:`TuneSpec`. Out:
+:class:`TuneResult` — the tuned settings (only the keys changed, as a ``controller:``
+override), the search history, and the untuned and tuned designs on the tuning draws and on
+fresh draws (out of sample); :func:`tuned_model_text` writes them into the model file's own
+text, :func:`write_tune_report` the report (docs/tuning.md, Automatic tuning).
+
+Each candidate is the model with changed controller settings, synthesized and compiled
+(through the scenario's ``controller:`` override, so the build cache of
+:func:`~smcgen.scenario.run.controller_dir` keys every variant by its settings and a rerun
+builds nothing), and evaluated by :func:`evaluate` on the same ``spec.samples`` draws of the
+true plant: the same seed gives every candidate the same plants and noise (common random
+numbers), so two candidates differ by their settings only and the objective is a
+deterministic function of them.
+
+Objective (minimised): the mean IAE, every non-finite IAE and every IAE above
+``IAE_CAP`` times the untuned median replaced by that cap (a diverged draw counts as a bad
+one, not as NaN), divided by the untuned value; plus penalties for the two constraints,
+``SETTLED_PENALTY`` per unit of settled fraction below the untuned design's and the relative
+excess of the median TV(u) over twice the untuned one. The penalties keep the objective
+finite and graded for the simplex; the result is the best *feasible* candidate evaluated
+(the untuned design is one, so the tuner never returns a design worse on its own draws).
+
+Search: :func:`scipy.optimize.minimize` with Nelder–Mead over log a, a the factor of each
+tunable in its bounds (``Tunable.low``..``high``), started from a = 1 with a simplex of
+factors 2 (docs/tuning.md: change settings by factors of 2 to 3), at most
+``spec.max_evals`` distinct candidates.
+"""
+from __future__ import annotations
+
+import inspect
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from smcgen.errors import ModelError, SmcgenError
+from smcgen.scenario.montecarlo import MonteCarloSpec, default_scenario, run_montecarlo
+
+__all__ = ["TuneSpec", "TuneResult", "tune", "evaluate", "active_tunables",
+           "candidate_overrides", "tuned_model_text", "write_tune_report", "tune_markdown",
+           "IAE_CAP", "SETTLED_PENALTY", "TV_FACTOR"]
+
+#: IAE of a draw is capped at this multiple of the untuned median IAE (and NaN -> the cap).
+IAE_CAP = 10.0
+#: Objective penalty per unit of settled fraction below the untuned design's.
+SETTLED_PENALTY = 20.0
+#: Median TV(u) allowed, as a multiple of the untuned design's.
+TV_FACTOR = 2.0
+_DIGITS = 6               # significant digits of a written setting
+
+
+@dataclass(frozen=True)
+class TuneSpec:
+    """What to tune over: draws (as :class:`MonteCarloSpec`), budget and check seed."""
+
+    samples: int = 200
+    seed: int = 0
+    spread: float | None = None
+    delay_spread: float | None = None
+    max_evals: int = 60
+    check_seed: int | None = None          # fresh draws for the out-of-sample check
+    workers: int | None = None
+    scheduler: str | None = None
+
+    def __post_init__(self):
+        self.mc(self.seed)                 # the Monte-Carlo checks, with their messages
+        if not (isinstance(self.max_evals, int) and 1 <= self.max_evals <= 100_000):
+            raise ModelError(f"max_evals = {self.max_evals!r}: give a whole number from 1 "
+                             "to 100000")
+        if self.check_seed is not None and self.check_seed == self.seed:
+            raise ModelError(f"check_seed = {self.check_seed}: the out-of-sample check needs "
+                             "other draws than the tuning's; give another seed")
+        if self.workers is not None and self.scheduler is not None:
+            raise ModelError("give workers or scheduler, not both")
+
+    def mc(self, seed: int) -> MonteCarloSpec:
+        return MonteCarloSpec(samples=self.samples, seed=seed, spread=self.spread,
+                              delay_spread=self.delay_spread)
+
+    @property
+    def out_of_sample_seed(self) -> int:
+        return self.check_seed if self.check_seed is not None else self.seed + 1
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    model: str
+    source: str
+    scenario: str
+    scheme: str
+    time_unit: str
+    spec: TuneSpec
+    tunables: tuple               # ({path, rule, bounds, untuned, tuned, factor}, ...)
+    skipped: tuple                # ({path, reason}, ...)
+    overrides: dict               # the tuned keys, nested as under controller:
+    history: tuple                # one dict per distinct candidate, in evaluation order
+    before: dict                  # {"in_sample": outcome, "out_of_sample": outcome}
+    after: dict
+    constraints: dict
+    ensembles: dict = field(default_factory=dict)   # (before|after, in|out) -> MonteCarloResult
+
+
+# -- settings -------------------------------------------------------------------------------
+
+def _get(d, path: str):
+    for key in path.split("."):
+        if not isinstance(d, dict) or key not in d:
+            return None
+        d = d[key]
+    return d
+
+
+def _set(d: dict, path: str, value) -> None:
+    *head, last = path.split(".")
+    for key in head:
+        d = d.setdefault(key, {})
+    d[last] = value
+
+
+def _round(v: float) -> float:
+    return float(f"{v:.{_DIGITS}g}")
+
+
+def _positive_numbers(v) -> bool:
+    vals = v if isinstance(v, list) else [v]
+    return bool(vals) and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                              and math.isfinite(x) and x > 0 for x in vals)
+
+
+def _surface(resolved: dict):
+    """The resolved surface as ``(polynomial, integral)``, or None: the polynomial is
+    (c_0, c_1, ..., c_rho) with integral action, (c_1, ..., c_deg) without."""
+    c = _get(resolved, "sliding.c")
+    if not isinstance(c, list) or not _positive_numbers(c):
+        return None
+    c0 = _get(resolved, "integral.c0")
+    integral = isinstance(c0, (int, float)) and c0 > 0
+    return ([float(c0)] if integral else []) + [float(v) for v in c], integral
+
+
+def active_tunables(scheme, resolved: dict, section: dict, scenario_overrides: dict):
+    """``(active, skipped)``: the scheme's :class:`~smcgen.schemes.Tunable` s that apply to
+    this design, each with its untuned value, and the others with the reason.
+
+    ``resolved`` is the synthesized law's settings, ``section`` the model's effective
+    controller section and ``scenario_overrides`` the scenario's own ``controller:``. A
+    tunable the scenario overrides would not reach the scenario's controller; one that is
+    off or 0 has no scale to search around. The untuned value of a ``roots`` tunable is
+    the pair of :func:`_surface`.
+    """
+    active, skipped = [], []
+    for tun in scheme.tunables:
+        head = tun.path.split(".")[0]
+        if head in scenario_overrides:
+            skipped.append({"path": tun.path, "reason": "the scenario's controller: sets it"})
+        elif tun.rule == "roots":
+            surface = _surface(resolved)
+            if surface is None or len(surface[0]) < 2:
+                skipped.append({"path": tun.path, "reason": "no surface root to move (relative "
+                                "degree 1 without integral action)"})
+            elif "Q" in (section.get("sliding") or {}):
+                skipped.append({"path": tun.path, "reason": "an optimal surface (sliding.Q)"})
+            else:
+                active.append((tun, surface))
+        else:
+            value = _get(resolved, tun.path)
+            if tun.path == "integral.gain" and "c0" in (section.get("integral") or {}):
+                skipped.append({"path": tun.path, "reason": "integral.c0 is written (tune it "
+                                "by hand)"})
+            elif value is None:
+                skipped.append({"path": tun.path, "reason": "off in this design"})
+            elif not _positive_numbers(value):
+                skipped.append({"path": tun.path, "reason": f"untuned value {value!r} is not "
+                                "positive (no scale to search around)"})
+            else:
+                active.append((tun, value))
+    return active, skipped
+
+
+def candidate_overrides(active, factors) -> dict:
+    """The ``controller:`` keys of the candidate with factors a (rounded to 6 digits).
+
+    A ``roots`` tunable writes ``sliding.c``; with integral action also ``integral.gain`` =
+    c_0/c_1 of the scaled polynomial (times the ``integral.gain`` factor), which the
+    synthesis turns back into c_0 = λ_I c_1 for a written surface (docs/tuning.md).
+
+    Examples
+    --------
+    >>> from smcgen.schemes import Tunable
+    >>> act = [(Tunable("sliding.c", "roots"), ([0.5, 1.5, 1.0], True)),
+    ...        (Tunable("beta"), 0.05)]
+    >>> candidate_overrides(act, [2.0, 0.5])
+    {'sliding': {'c': [3.0, 1.0]}, 'integral': {'gain': 0.666667}, 'beta': 0.025}
+    """
+    out: dict = {}
+    scale_i = 1.0
+    for (tun, _), a in zip(active, factors):
+        if tun.path == "integral.gain":
+            scale_i = float(a)
+    surface = any(t.rule == "roots" for t, _ in active)
+    for (tun, base), a in zip(active, factors):
+        a = float(a)
+        if tun.rule == "roots":
+            poly, integral = base
+            deg = len(poly) - 1
+            poly = [p * a ** (deg - i) for i, p in enumerate(poly)]
+            if integral:
+                c = [_round(v) for v in poly[1:]]
+                out["sliding"] = {"c": c}
+                _set(out, "integral.gain", _round(poly[0] * scale_i / c[0]))
+            else:
+                out["sliding"] = {"c": [_round(v) for v in poly]}
+        elif tun.path == "integral.gain" and surface:
+            continue                       # written with the surface, above
+        elif isinstance(base, list):
+            _set(out, tun.path, [_round(v * a) for v in base])
+        else:
+            _set(out, tun.path, _round(base * a))
+    return out
+
+
+def _candidate_model(model, scenario: str, overrides: dict):
+    """The model whose ``scenario`` runs the candidate: ``overrides`` merged under the
+    scenario's own ``controller:`` (the scenario's keys win, as they would in the tuned file)."""
+    from smcgen.ir import freeze, thaw
+    from smcgen.settings import merge_settings
+    scenarios = {k: thaw(v) for k, v in model.scenarios.items()}
+    sc = scenarios[scenario]
+    sc["controller"] = merge_settings(overrides, sc.get("controller"), keep_null=True)
+    return replace(model, scenarios=freeze(scenarios))
+
+
+# -- evaluation -----------------------------------------------------------------------------
+
+def evaluate(model, scenario: str, overrides: dict, spec: MonteCarloSpec, out_dir,
+             progress: Callable | None = None, workers: int | None = None,
+             scheduler: str | None = None):
+    """The Monte-Carlo ensemble of one candidate: the one place the tuner runs the draws.
+
+    ``workers``/``scheduler`` are passed to :func:`run_montecarlo` when it takes them (its
+    parallel execution options); asked for without that support they are an error rather
+    than silently ignored.
+    """
+    kwargs = {}
+    params = inspect.signature(run_montecarlo).parameters
+    for name, value in (("workers", workers), ("scheduler", scheduler)):
+        if value is None:
+            continue
+        if name not in params:
+            raise ModelError(f"--{name} is not available: this smcgen's Monte Carlo runs in "
+                             "one process (run_montecarlo has no {name}= option)")
+        kwargs[name] = value
+    return run_montecarlo(_candidate_model(model, scenario, overrides), scenario, spec, out_dir,
+                          progress, **kwargs)
+
+
+def _outcome(res, cap: float | None = None) -> dict:
+    """The numbers the objective and the report use, from one ensemble."""
+    iae = np.asarray(res.metrics["iae"], float)
+    tv = np.asarray(res.metrics["tv_u"], float)
+    fin = iae[np.isfinite(iae)]
+    out = {"samples": int(len(iae)), "seed": int(res.spec.seed),
+           "settled_fraction": float(np.mean(res.settled)),
+           "diverged": int(np.sum(res.diverged)),
+           "mean_iae": float(fin.mean()) if len(fin) == len(iae) and len(iae) else None,
+           "median_iae": float(np.median(np.where(np.isfinite(iae), iae, np.inf)))
+           if len(iae) else None,
+           "tv_u_median": float(np.median(tv[np.isfinite(tv)])) if np.isfinite(tv).any()
+           else None}
+    if out["median_iae"] is not None and not math.isfinite(out["median_iae"]):
+        out["median_iae"] = None
+    if cap is not None:
+        out["mean_capped_iae"] = float(np.mean(np.minimum(np.where(np.isfinite(iae), iae, cap),
+                                                          cap)))
+    return out
+
+
+def _score(o: dict, ref: dict) -> tuple[float, bool]:
+    """(objective, feasible) of an outcome against the untuned one (module docstring)."""
+    f = o["mean_capped_iae"] / ref["mean_capped_iae"]
+    short = max(0.0, ref["settled_fraction"] - o["settled_fraction"])
+    tv_max = TV_FACTOR * (ref["tv_u_median"] or 0.0)
+    tv = o["tv_u_median"] if o["tv_u_median"] is not None else math.inf
+    excess = max(0.0, tv / tv_max - 1.0) if tv_max > 0 else (0.0 if tv <= 0 else 1.0)
+    f += SETTLED_PENALTY * short + min(excess, 1e3)
+    return float(f), bool(short <= 1e-12 and excess <= 0.0)
+
+
+class _Budget(Exception):
+    """The evaluation budget is spent (ends the simplex search)."""
+
+
+def tune(model, scenario: str | None = None, spec: TuneSpec | None = None, out_dir="build",
+         progress: Callable | None = None) -> TuneResult:
+    """Tune the model's controller on ``scenario`` (see module).
+
+    Parameters
+    ----------
+    model : ProcessModel or str or pathlib.Path
+        A model with a controller section and a closed-loop scenario.
+    scenario : str, optional
+        The scenario to draw around; default ``nominal``, else the first closed-loop one.
+    spec : TuneSpec, optional
+        Draws, seed, evaluation budget, out-of-sample seed, execution options.
+    out_dir : str or pathlib.Path
+        The build folder; each candidate is compiled into its own variant folder.
+    progress : callable, optional
+        ``progress(k, total, best)`` after every distinct candidate evaluated.
+
+    Returns
+    -------
+    TuneResult
+        ``overrides`` are the tuned keys (:func:`tuned_model_text` writes them).
+
+    Raises
+    ------
+    ModelError
+        No such scenario or no closed-loop one, nothing to draw, no tunable setting, or an
+        untuned design whose IAE is not finite on any draw.
+    """
+    from scipy.optimize import minimize
+
+    from smcgen.ir import thaw
+    from smcgen.pipeline import load_model, synthesize
+    from smcgen.schemes import get_scheme
+    from smcgen.settings import controller_section
+    if not hasattr(model, "scenarios"):
+        model = load_model(model)
+    spec = spec or TuneSpec()
+    name = scenario or default_scenario(model)
+    if name not in model.scenarios:
+        raise ModelError(f"no scenario '{name}'; the model has: "
+                         f"{', '.join(model.scenarios) or 'none'}", None, model.source)
+    if model.controller is None:
+        raise ModelError("the model has no controller section to tune; add 'controller:' "
+                         "(docs/model-format.md §3)", None, model.source)
+    sc_over = thaw(model.scenarios[name].get("controller") or {})
+    section = controller_section(model.controller, sc_over)
+    scheme = get_scheme(section.get("scheme"))
+    resolved = thaw(synthesize(model, sc_over or None).settings)
+    active, skipped = active_tunables(scheme, resolved, thaw(model.controller), sc_over)
+    if not active:
+        raise ModelError(f"nothing to tune: {scheme.name.value} on scenario '{name}' has no "
+                         "tunable setting that applies ("
+                         + "; ".join(f"{s['path']}: {s['reason']}" for s in skipped) + ")",
+                         None, model.source)
+    run = dict(workers=spec.workers, scheduler=spec.scheduler)
+    mc = spec.mc(spec.seed)
+    base = evaluate(model, name, {}, mc, out_dir, **run)
+    ref = _outcome(base)
+    if ref["median_iae"] is None:
+        raise ModelError(f"the untuned design has no finite IAE on half the draws of scenario "
+                         f"'{name}'; tuning needs a design that works on most plants (narrow "
+                         "--spread, or change the settings by hand first)", None, model.source)
+    cap = IAE_CAP * ref["median_iae"]
+    ref = _outcome(base, cap)
+    lo = np.log([t.low for t, _ in active])
+    hi = np.log([t.high for t, _ in active])
+    cache: dict = {}
+    history: list = []
+    best = {"key": None, "f": math.inf}
+
+    def objective(x):
+        factors = np.exp(np.clip(x, lo, hi))
+        over = candidate_overrides(active, factors)
+        key = json.dumps(over, sort_keys=True)
+        if key in cache:
+            return cache[key]
+        if len(cache) >= spec.max_evals:
+            raise _Budget
+        res = base if not history else evaluate(model, name, over, mc, out_dir, **run)
+        o = _outcome(res, cap)
+        f, ok = _score(o, ref)
+        cache[key] = f
+        history.append({"evaluation": len(history), "factors": [float(v) for v in factors],
+                        "overrides": over, "objective": f, "feasible": ok, **o})
+        if ok and f < best["f"]:
+            best.update(key=key, f=f, index=len(history) - 1)
+        if progress is not None:
+            progress(len(history), spec.max_evals, best["f"])
+        return f
+
+    x0 = np.zeros(len(active))
+    objective(x0)                             # the untuned design, evaluation 0
+    simplex = [x0] + [np.minimum(x0 + np.log(2.0) * e, hi) for e in np.eye(len(active))]
+    try:
+        minimize(objective, x0, method="Nelder-Mead", bounds=list(zip(lo, hi)),
+                 options={"initial_simplex": np.array(simplex), "maxfev": 10 * spec.max_evals,
+                          "xatol": 0.01, "fatol": 1e-4})
+    except _Budget:
+        pass
+    chosen = history[best["index"]]
+    over = chosen["overrides"]
+    tunables = []
+    for (tun, value), a in zip(active, chosen["factors"]):
+        untuned = _get(resolved, tun.path)
+        tunables.append({"path": tun.path, "rule": tun.rule, "bounds": [tun.low, tun.high],
+                         "untuned": untuned, "tuned": _get(over, tun.path), "factor": a})
+    after_in = evaluate(model, name, over, mc, out_dir, **run) if over else base
+    check = spec.mc(spec.out_of_sample_seed)
+    before_out = evaluate(model, name, {}, check, out_dir, **run)
+    after_out = evaluate(model, name, over, check, out_dir, **run)
+    # no change at all (every candidate infeasible or worse): nothing is overridden
+    if chosen["evaluation"] == 0:
+        over = {}
+    return TuneResult(
+        model=model.name, source=model.source, scenario=name, scheme=scheme.name.value,
+        time_unit=model.time_unit, spec=spec, tunables=tuple(tunables), skipped=tuple(skipped),
+        overrides=over, history=tuple(history),
+        before={"in_sample": _outcome(base, cap), "out_of_sample": _outcome(before_out, cap)},
+        after={"in_sample": _outcome(after_in, cap), "out_of_sample": _outcome(after_out, cap)},
+        constraints={"settled_fraction_min": ref["settled_fraction"],
+                     "tv_u_median_max": TV_FACTOR * (ref["tv_u_median"] or 0.0),
+                     "iae_cap": cap},
+        ensembles={("before", "in"): base, ("after", "in"): after_in,
+                   ("before", "out"): before_out, ("after", "out"): after_out})
+
+
+# -- the tuned model file -------------------------------------------------------------------
+
+def tuned_model_text(text: str, overrides: dict, file: str = "<model>",
+                     check: bool = True) -> str:
+    r"""The model file's ``text`` with ``overrides`` written under ``controller:``.
+
+    Only the lines of the top-level ``controller:`` block are touched: that block goes
+    through a YAML round trip (ruamel.yaml), which keeps its comments, key order, flow or
+    block style of each mapping and the quoting; a tuned key keeps its place, a missing one
+    is appended to its mapping, and ``sliding`` is replaced whole, as a scenario's override
+    replaces it. Everything outside the block is copied byte for byte. With ``check``, the
+    result is loaded with smcgen's own loader and its controller section compared with the
+    original's merged with ``overrides``.
+
+    Examples
+    --------
+    >>> text = "controller:      # mine\n  scheme: adaptive_smc\n  beta: 0.05  # layer\n"
+    >>> print(tuned_model_text(text, {"beta": 0.02, "gain": {"k0": 2.0}}, check=False), end="")
+    controller:      # mine
+      scheme: adaptive_smc
+      beta: 0.02  # layer
+      gain: {k0: 2.0}
+    """
+    import io
+    import re
+
+    from ruamel.yaml import YAML
+    from ruamel.yaml.util import load_yaml_guess_indent
+    lines = text.splitlines(keepends=True)
+    start = next((i for i, ln in enumerate(lines) if re.match(r"controller\s*:", ln)), None)
+    if start is None:
+        raise ModelError("no top-level 'controller:' line to write the tuned settings under",
+                         None, file)
+    end = next((i for i in range(start + 1, len(lines)) if re.match(r"[^\s#]", lines[i])),
+               len(lines))
+    while end > start + 1 and (not lines[end - 1].strip() or lines[end - 1].startswith("#")):
+        end -= 1                       # blank lines and comments that head the next section
+    block = "".join(lines[start:end])
+    if not block.endswith("\n"):
+        block += "\n"
+    doc, indent, seq_indent = load_yaml_guess_indent(block)
+    ctrl = doc.get("controller")
+    if not hasattr(ctrl, "fa"):
+        raise ModelError("controller: is not a mapping", None, file)
+    for key, value in overrides.items():
+        _assign(ctrl, key, value, whole=key == "sliding")
+    yaml = YAML(typ="rt")
+    yaml.preserve_quotes = True
+    yaml.width = 4096
+    # null as written in the model files (ruamel's default prints nothing after the colon)
+    yaml.representer.add_representer(
+        type(None), lambda r, _: r.represent_scalar("tag:yaml.org,2002:null", "null"))
+    ind, off = indent or 2, seq_indent or 0
+    yaml.indent(mapping=ind, sequence=ind + off, offset=off)
+    buf = io.StringIO()
+    yaml.dump(doc, buf)
+    new = "".join(lines[:start]) + buf.getvalue() + "".join(lines[end:])
+    if check:
+        _check_written(text, new, overrides, file)
+    return new
+
+
+def _flow(value):
+    """A new YAML node of ``value`` in flow style ({a: 1}, [1, 2])."""
+    from ruamel.yaml.comments import CommentedMap, CommentedSeq
+    if isinstance(value, dict):
+        node = CommentedMap((k, _flow(v)) for k, v in value.items())
+    elif isinstance(value, list):
+        node = CommentedSeq(_flow(v) for v in value)
+    else:
+        return value
+    node.fa.set_flow_style()
+    return node
+
+
+def _assign(node, key: str, value, whole: bool = False) -> None:
+    """Set ``node[key]`` to ``value`` keeping the existing node (its style, its comments)."""
+    old = node.get(key)
+    if isinstance(value, dict) and hasattr(old, "fa") and isinstance(old, dict):
+        if whole:
+            for k in [k for k in old if k not in value]:
+                del old[k]
+        for k, v in value.items():
+            _assign(old, k, v)
+    elif isinstance(value, list) and isinstance(old, list):
+        del old[:]
+        old.extend(_flow(v) for v in value)
+    else:
+        node[key] = _flow(value)
+
+
+def _check_written(text: str, new: str, overrides: dict, file: str) -> None:
+    from smcgen.ir import thaw
+    from smcgen.model.loader import load_model_text
+    from smcgen.settings import merge_settings
+    before = load_model_text(text, file)
+    after = load_model_text(new, file)
+    want = merge_settings(before.controller, overrides, keep_null=True)
+    if thaw(after.controller) != want:
+        raise SmcgenError(f"{file}: the tuned controller section does not read back as "
+                          f"written: {thaw(after.controller)} != {want} (report this)")
