@@ -82,6 +82,33 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     m.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show tracebacks on errors")
+    t = sub.add_parser("tune", help="optimise the scheme's tunable settings over Monte-Carlo "
+                                    "draws; write a tuned model file and a before/after report")
+    t.add_argument("model", help="model file with controller and scenarios")
+    t.add_argument("--scenario", help="scenario to draw around (default: nominal, else the "
+                                      "first closed-loop one)")
+    t.add_argument("--spread", type=_fraction, help="scale every physical parameter by "
+                   "U(1-F, 1+F) (as montecarlo)")
+    t.add_argument("--delay-spread", type=_fraction, help="scale the true delay by U(1-F, 1+F)")
+    t.add_argument("--samples", type=_whole(1, 1_000_000), default=200,
+                   help="plants drawn, the same for every candidate (default 200)")
+    t.add_argument("--seed", type=_whole(0), default=0, help="seed of the tuning draws (default 0)")
+    t.add_argument("--check-seed", type=_whole(0), help="seed of the out-of-sample check "
+                   "(default: --seed + 1)")
+    t.add_argument("--max-evals", type=_whole(1, 100_000), default=60,
+                   help="candidates to compile and evaluate at most (default 60)")
+    t.add_argument("--out", help="tuned model file (default: REPORT/STEM.tuned.yaml)")
+    t.add_argument("--report", help="report folder (default: reports/NAME/tune)")
+    t.add_argument("--json", action="store_true", help="print the report as JSON "
+                   "(docs/json-outputs.md)")
+    par = t.add_mutually_exclusive_group()
+    par.add_argument("--workers", type=_whole(1, 1024), help="evaluate the draws in K local "
+                     "processes (Monte-Carlo execution option)")
+    par.add_argument("--scheduler", metavar="ADDRESS", help="evaluate the draws on a "
+                     "cluster scheduler at ADDRESS (Monte-Carlo execution option)")
+    t.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    t.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show tracebacks on errors")
     g = sub.add_parser("regenerate", help="emit the C of every shipped model into generated/")
     g.add_argument("--models", default="models", help="folder of model files (default: models)")
     g.add_argument("--out", default="generated", help="output folder (default: generated)")
@@ -173,6 +200,63 @@ def _montecarlo(args) -> int:
         print(f"baseline {label}: {b['settled']} of {s['samples']} settled, median IAE "
               f"{q.get('median', float('nan')):.4g}; the controller has the lower IAE on "
               f"{percent(b['controller_lower_iae_fraction'])} % of the draws")
+    for f in files:
+        print(f"wrote {f}")
+    return 0
+
+
+def _tune(args) -> int:
+    from pathlib import Path
+
+    from tqdm import tqdm
+
+    from smcgen.pipeline import load_model
+    from smcgen.scenario.tune import TuneSpec, tune, tune_json, write_tune_report
+    from smcgen.sim.mc_report import percent
+    if args.scheduler is not None and not args.scheduler.strip():
+        raise _UsageError("--scheduler needs an address (host:port)")
+    model = load_model(args.model)
+    if not model.scenarios:
+        raise ModelError("the model has no scenarios; tuning draws plants around one "
+                         "(docs/model-format.md §4)", None, model.source)
+    report = _folder(args.report, Path("reports") / model.name / "tune")
+    tuned = Path(args.out) if args.out else report / f"{Path(args.model).stem}.tuned.yaml"
+    if tuned.is_dir():
+        raise _UsageError(f"--out {tuned} is a folder; give the tuned model's file name")
+    if tuned.resolve() == Path(args.model).resolve():
+        raise _UsageError(f"--out {tuned} is the model file itself; give another file (the "
+                          "original is kept to compare with)")
+    if tuned.suffix.lower() not in (".yaml", ".yml"):
+        raise _UsageError(f"--out {tuned}: give a .yaml file name")
+    spec = TuneSpec(samples=args.samples, seed=args.seed, spread=args.spread,
+                    delay_spread=args.delay_spread, max_evals=args.max_evals,
+                    check_seed=args.check_seed, workers=args.workers, scheduler=args.scheduler)
+    bar = tqdm(total=args.max_evals, unit="candidate", file=sys.stderr, leave=False,
+               disable=True if args.no_progress else None)
+
+    def progress(k, total, best):
+        bar.update(k - bar.n)
+        bar.set_postfix_str(f"best {best:.4g}")
+    try:
+        res = tune(model, args.scenario, spec, report / "build", progress)
+    finally:
+        bar.close()
+    files = write_tune_report(res, report, tuned)
+    if args.json:
+        sys.stdout.write(json.dumps(tune_json(res, tuned), indent=2, allow_nan=False) + "\n")
+        return 0
+    print(f"{model.name}, scenario {res.scenario}: {len(res.history)} candidates "
+          f"({res.scheme}); " + ("tuned:" if res.overrides else
+                                 "no feasible candidate beat the untuned design"))
+    for t in res.tunables:
+        print(f"  {t['path']}: {t['untuned']} -> {t['tuned']} (x{t['factor']:.3g})")
+    for where in ("in_sample", "out_of_sample"):
+        b, a = res.before[where], res.after[where]
+        print(f"{where.replace('_', ' ')} (seed {b['seed']}): median IAE "
+              f"{b['median_iae'] or float('nan'):.4g} -> {a['median_iae'] or float('nan'):.4g}, "
+              f"settled {percent(b['settled_fraction'])} -> {percent(a['settled_fraction'])} %, "
+              f"median TV(u) {b['tv_u_median'] or float('nan'):.4g} -> "
+              f"{a['tv_u_median'] or float('nan'):.4g}")
     for f in files:
         print(f"wrote {f}")
     return 0
@@ -357,7 +441,7 @@ def _run(args) -> int:
     try:
         return {"analyze": _analyze, "compile": _compile, "simulate": _simulate,
                 "regenerate": _regenerate, "identify": _identify,
-                "montecarlo": _montecarlo}[args.command](args)
+                "montecarlo": _montecarlo, "tune": _tune}[args.command](args)
     except BrokenPipeError:
         # the reader of stdout went away (`smcgen ... | head`): stop quietly, as Unix tools do
         import os
