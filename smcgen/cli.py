@@ -250,9 +250,9 @@ def _tune(args) -> int:
                                  "no feasible candidate beat the untuned design"))
     for t in res.tunables:
         print(f"  {t['path']}: {t['untuned']} -> {t['tuned']} (x{t['factor']:.3g})")
-    for where in ("in_sample", "out_of_sample"):
-        b, a = res.before[where], res.after[where]
-        print(f"{where.replace('_', ' ')} (seed {b['seed']}): median IAE "
+    for where, b, a in (("tuning draws", res.before, res.after),
+                        ("out of sample", res.check_before, res.check_after)):
+        print(f"{where} (seed {b['seed']}): median IAE "
               f"{b['median_iae'] or float('nan'):.4g} -> {a['median_iae'] or float('nan'):.4g}, "
               f"settled {percent(b['settled_fraction'])} -> {percent(a['settled_fraction'])} %, "
               f"median TV(u) {b['tv_u_median'] or float('nan'):.4g} -> "

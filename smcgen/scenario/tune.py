@@ -18,7 +18,11 @@ Objective (minimised): the mean IAE, every non-finite IAE and every IAE above
 ``IAE_CAP`` times the untuned median replaced by that cap (a diverged draw counts as a bad
 one, not as NaN), divided by the untuned value; plus penalties for the two constraints,
 ``SETTLED_PENALTY`` per unit of settled fraction below the untuned design's and the relative
-excess of the median TV(u) over twice the untuned one. The penalties keep the objective
+excess of the median TV(u) over twice the untuned one. With common random numbers the draws
+are paired, and a candidate also pays ``SETTLED_PENALTY`` per unit fraction of the draws it
+loses (settled untuned, not settled with it) even when it wins as many others: a design
+that trades plants is a gamble on the next draws, one that keeps every plant generalises
+(the out-of-sample check, below, is what shows it). The penalties keep the objective
 finite and graded for the simplex; the result is the best *feasible* candidate evaluated
 (the untuned design is one, so the tuner never returns a design worse on its own draws).
 
@@ -39,7 +43,12 @@ from pathlib import Path
 import numpy as np
 
 from smcgen.errors import ModelError, SmcgenError
-from smcgen.scenario.montecarlo import MonteCarloSpec, default_scenario, run_montecarlo
+from smcgen.scenario.montecarlo import (
+    METRICS,
+    MonteCarloSpec,
+    default_scenario,
+    run_montecarlo,
+)
 
 __all__ = ["TuneSpec", "TuneResult", "tune", "evaluate", "active_tunables",
            "candidate_overrides", "tuned_model_text", "write_tune_report", "tune_markdown",
@@ -100,8 +109,10 @@ class TuneResult:
     skipped: tuple                # ({path, reason}, ...)
     overrides: dict               # the tuned keys, nested as under controller:
     history: tuple                # one dict per distinct candidate, in evaluation order
-    before: dict                  # {"in_sample": outcome, "out_of_sample": outcome}
-    after: dict
+    before: dict                  # the untuned design on the tuning draws (an outcome)
+    after: dict                   # the tuned design on the tuning draws
+    check_before: dict            # the same two on fresh draws (out of sample)
+    check_after: dict
     constraints: dict
     ensembles: dict = field(default_factory=dict)   # (before|after, in|out) -> MonteCarloResult
 
@@ -275,6 +286,12 @@ def _outcome(res, cap: float | None = None) -> dict:
            else None}
     if out["median_iae"] is not None and not math.isfinite(out["median_iae"]):
         out["median_iae"] = None
+    medians = {}
+    for key in METRICS:
+        v = np.asarray(res.metrics[key], float)
+        v = v[np.isfinite(v) & (res.settled if key == "settling_time" else True)]
+        medians[key] = float(np.median(v)) if len(v) else None
+    out["medians"] = medians
     if cap is not None:
         out["mean_capped_iae"] = float(np.mean(np.minimum(np.where(np.isfinite(iae), iae, cap),
                                                           cap)))
@@ -288,7 +305,7 @@ def _score(o: dict, ref: dict) -> tuple[float, bool]:
     tv_max = TV_FACTOR * (ref["tv_u_median"] or 0.0)
     tv = o["tv_u_median"] if o["tv_u_median"] is not None else math.inf
     excess = max(0.0, tv / tv_max - 1.0) if tv_max > 0 else (0.0 if tv <= 0 else 1.0)
-    f += SETTLED_PENALTY * short + min(excess, 1e3)
+    f += SETTLED_PENALTY * (short + o["lost_settled"]) + min(excess, 1e3)
     return float(f), bool(short <= 1e-12 and excess <= 0.0)
 
 
@@ -376,6 +393,8 @@ def tune(model, scenario: str | None = None, spec: TuneSpec | None = None, out_d
             raise _Budget
         res = base if not history else evaluate(model, name, over, mc, out_dir, **run)
         o = _outcome(res, cap)
+        # paired over the common draws: the plants this candidate loses (settled untuned)
+        o["lost_settled"] = float(np.mean(base.settled & ~res.settled))
         f, ok = _score(o, ref)
         cache[key] = f
         history.append({"evaluation": len(history), "factors": [float(v) for v in factors],
@@ -398,8 +417,9 @@ def tune(model, scenario: str | None = None, spec: TuneSpec | None = None, out_d
     chosen = history[best["index"]]
     over = chosen["overrides"]
     tunables = []
+    written0 = candidate_overrides(active, np.ones(len(active)))   # the untuned, as written
     for (tun, _), a in zip(active, chosen["factors"]):
-        untuned = _get(resolved, tun.path)
+        untuned = _get(written0, tun.path)
         tunables.append({"path": tun.path, "rule": tun.rule, "bounds": [tun.low, tun.high],
                          "untuned": untuned, "tuned": _get(over, tun.path), "factor": a})
     after_in = evaluate(model, name, over, mc, out_dir, **run) if over else base
@@ -409,12 +429,13 @@ def tune(model, scenario: str | None = None, spec: TuneSpec | None = None, out_d
     # no change at all (every candidate infeasible or worse): nothing is overridden
     if chosen["evaluation"] == 0:
         over = {}
+    after = {"objective": chosen["objective"], **_outcome(after_in, cap)}
     return TuneResult(
         model=model.name, source=model.source, scenario=name, scheme=scheme.name.value,
         time_unit=model.time_unit, spec=spec, tunables=tuple(tunables), skipped=tuple(skipped),
         overrides=over, history=tuple(history),
-        before={"in_sample": _outcome(base, cap), "out_of_sample": _outcome(before_out, cap)},
-        after={"in_sample": _outcome(after_in, cap), "out_of_sample": _outcome(after_out, cap)},
+        before={"objective": history[0]["objective"], **_outcome(base, cap)}, after=after,
+        check_before=_outcome(before_out, cap), check_after=_outcome(after_out, cap),
         constraints={"settled_fraction_min": ref["settled_fraction"],
                      "tv_u_median_max": TV_FACTOR * (ref["tv_u_median"] or 0.0),
                      "iae_cap": cap},
@@ -540,9 +561,11 @@ def tune_json(res: TuneResult, tuned_file=None) -> dict:
         "delay_spread": res.ensembles[("before", "in")].delay_spread,
         "max_evals": s.max_evals, "evaluations": len(res.history),
         "constraints": res.constraints,
+        "settings": res.overrides, "changed": bool(res.overrides),
         "tunables": list(res.tunables), "skipped": list(res.skipped),
-        "overrides": res.overrides, "changed": bool(res.overrides),
         "before": res.before, "after": res.after,
+        "check": {"seed": s.out_of_sample_seed, "before": res.check_before,
+                  "after": res.check_after},
         "history": [{k: v for k, v in h.items()} for h in res.history],
     }
 
@@ -575,9 +598,9 @@ def tune_markdown(res: TuneResult, tuned_file=None) -> str:
         lines.append(f"| `{sk['path']}` | not tuned: {sk['reason']} | | | | |")
     lines += ["", "| draws | design | settled | diverged | mean IAE | median IAE | "
                   "median TV(u) |", "|---|---|---|---|---|---|---|"]
-    for where, label in (("in_sample", f"tuning (seed {j['seed']})"),
-                         ("out_of_sample", f"check (seed {j['check_seed']})")):
-        for name, o in (("before", res.before[where]), ("after", res.after[where])):
+    for label, pair in ((f"tuning (seed {j['seed']})", (res.before, res.after)),
+                        (f"check (seed {j['check_seed']})", (res.check_before, res.check_after))):
+        for name, o in zip(("before", "after"), pair):
             lines.append(f"| {label} | {name} | {percent(o['settled_fraction'])} % | "
                          f"{o['diverged']} | {_g(o['mean_iae'])} | {_g(o['median_iae'])} | "
                          f"{_g(o['tv_u_median'])} |")
