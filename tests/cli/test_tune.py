@@ -11,9 +11,11 @@ import pytest
 from conftest import MODELS
 
 import smcgen
+from smcgen import schemes
 from smcgen.cli import main
 from smcgen.errors import ModelError
 from smcgen.ir import thaw
+from smcgen.model import rewrite
 from smcgen.model.loader import load_model_text
 from smcgen.scenario import tune as tune_mod
 from smcgen.scenario.tune import TuneSpec, tune, tuned_model_text
@@ -168,6 +170,7 @@ def test_every_tunable_names_a_setting_of_its_scheme():
             assert 0 < tun.low < 1 < tun.high and tun.rule in ("scale", "roots")
 
 
-def test_doctests():
-    result = doctest.testmod(tune_mod, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
-    assert result.failed == 0 and result.attempted >= 2
+@pytest.mark.parametrize("module", [tune_mod, rewrite, schemes])
+def test_doctests(module):
+    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert result.failed == 0 and result.attempted >= 1
