@@ -94,7 +94,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="plants drawn, the same for every candidate (default 200)")
     t.add_argument("--seed", type=_whole(0), default=0, help="seed of the tuning draws (default 0)")
     t.add_argument("--check-seed", type=_whole(0), help="seed of the out-of-sample check "
-                   "(default: --seed + 1)")
+                   "(default: --seed + 2; --seed + 1 draws the selection's validation plants)")
     t.add_argument("--max-evals", type=_whole(1, 100_000), default=60,
                    help="candidates to compile and evaluate at most (default 60)")
     t.add_argument("--out", help="tuned model file (default: REPORT/STEM.tuned.yaml)")

@@ -2,9 +2,11 @@
 
 In: a :class:`~smcgen.ir.ProcessModel`, a scenario and a :class:`TuneSpec`. Out:
 :class:`TuneResult` — the tuned settings (only the keys changed, as a ``controller:``
-override), the search history, and the untuned and tuned designs on the tuning draws and on
-fresh draws (out of sample); :func:`tuned_model_text` writes them into the model file's own
-text, :func:`write_tune_report` the report (docs/tuning.md, Automatic tuning).
+override), the search history, and the untuned and tuned designs on the tuning draws, on the
+selection's validation draws and on fresh draws (out of sample);
+:func:`~smcgen.model.rewrite.tuned_model_text` writes them into the model file's own text,
+:func:`~smcgen.sim.tune_report.write_tune_report` the report (docs/tuning.md, Automatic
+tuning).
 
 Each candidate is the model with changed controller settings, synthesized and compiled
 (through the scenario's ``controller:`` override, so the build cache of
@@ -23,8 +25,15 @@ are paired, and a candidate also pays ``SETTLED_PENALTY`` per unit fraction of t
 loses (settled untuned, not settled with it) even when it wins as many others: a design
 that trades plants is a gamble on the next draws, one that keeps every plant generalises
 (the out-of-sample check, below, is what shows it). The penalties keep the objective
-finite and graded for the simplex; the result is the best *feasible* candidate evaluated
-(the untuned design is one, so the tuner never returns a design worse on its own draws).
+finite and graded for the simplex.
+
+Selection: the search's successive improvements (its best feasible candidate each time it
+improved, the last ``VALIDATED``) are scored again on ``spec.samples`` *validation* draws
+(seed + 1) against the untuned design there, and the best one feasible there is the result;
+none: the untuned design (the file is written unchanged). On tanks_rd3 the best candidate on
+the tuning draws kept every one of them and lost 2 % of new plants (a stiffer loop saturates
+the pump and a level overshoots its region); a train/validation split is the standard remedy.
+``check`` then reports both designs on draws neither step saw (seed + 2, or ``check_seed``).
 
 Search: :func:`scipy.optimize.minimize` with Nelder–Mead over log a, a the factor of each
 tunable in its bounds (``Tunable.low``..``high``), started from a = 1 with a simplex of
@@ -53,7 +62,7 @@ from smcgen.sim.tune_report import tune_json, write_tune_report
 
 __all__ = ["TuneSpec", "TuneResult", "tune", "evaluate", "active_tunables",
            "candidate_overrides", "tuned_model_text", "write_tune_report", "tune_json",
-           "IAE_CAP", "SETTLED_PENALTY", "TV_FACTOR"]
+           "IAE_CAP", "SETTLED_PENALTY", "TV_FACTOR", "VALIDATED"]
 
 #: IAE of a draw is capped at this multiple of the untuned median IAE (and NaN -> the cap).
 IAE_CAP = 10.0
@@ -61,6 +70,8 @@ IAE_CAP = 10.0
 SETTLED_PENALTY = 20.0
 #: Median TV(u) allowed, as a multiple of the untuned design's.
 TV_FACTOR = 2.0
+#: Improvements of the search re-scored on the validation draws to choose the result.
+VALIDATED = 6
 _DIGITS = 6               # significant digits of a written setting
 
 
@@ -82,9 +93,10 @@ class TuneSpec:
         if not (isinstance(self.max_evals, int) and 1 <= self.max_evals <= 100_000):
             raise ModelError(f"max_evals = {self.max_evals!r}: give a whole number from 1 "
                              "to 100000")
-        if self.check_seed is not None and self.check_seed == self.seed:
+        if self.check_seed is not None and self.check_seed in (self.seed, self.validation_seed):
             raise ModelError(f"check_seed = {self.check_seed}: the out-of-sample check needs "
-                             "other draws than the tuning's; give another seed")
+                             "other draws than the tuning's (seed) and the selection's "
+                             "(seed + 1); give another seed")
         if self.workers is not None and self.scheduler is not None:
             raise ModelError("give workers or scheduler, not both")
 
@@ -93,8 +105,12 @@ class TuneSpec:
                               delay_spread=self.delay_spread)
 
     @property
+    def validation_seed(self) -> int:
+        return self.seed + 1
+
+    @property
     def out_of_sample_seed(self) -> int:
-        return self.check_seed if self.check_seed is not None else self.seed + 1
+        return self.check_seed if self.check_seed is not None else self.seed + 2
 
 
 @dataclass(frozen=True)
@@ -113,6 +129,7 @@ class TuneResult:
     after: dict                   # the tuned design on the tuning draws
     check_before: dict            # the same two on fresh draws (out of sample)
     check_after: dict
+    validation: dict              # {seed, candidates, before, after} of the selection draws
     constraints: dict
     ensembles: dict = field(default_factory=dict)   # (before|after, in|out) -> MonteCarloResult
 
@@ -380,8 +397,10 @@ def tune(model, scenario: str | None = None, spec: TuneSpec | None = None, out_d
     lo = np.log([t.low for t, _ in active])
     hi = np.log([t.high for t, _ in active])
     cache: dict = {}
+    ensembles: dict = {}
     history: list = []
     best = {"key": None, "f": math.inf}
+    path: list = []                    # evaluations that improved the best feasible objective
 
     def objective(x):
         factors = np.exp(np.clip(x, lo, hi))
@@ -397,10 +416,12 @@ def tune(model, scenario: str | None = None, spec: TuneSpec | None = None, out_d
         o["lost_settled"] = float(np.mean(base.settled & ~res.settled))
         f, ok = _score(o, ref)
         cache[key] = f
+        ensembles[len(history)] = res
         history.append({"evaluation": len(history), "factors": [float(v) for v in factors],
                         "overrides": over, "objective": f, "feasible": ok, **o})
         if ok and f < best["f"]:
             best.update(key=key, f=f, index=len(history) - 1)
+            path.append(len(history) - 1)
         if progress is not None:
             progress(len(history), spec.max_evals, best["f"])
         return f
@@ -414,7 +435,23 @@ def tune(model, scenario: str | None = None, spec: TuneSpec | None = None, out_d
                           "xatol": 0.01, "fatol": 1e-4})
     except _Budget:
         pass
-    chosen = history[best["index"]]
+    # Selection on validation draws (seed + 1): the last VALIDATED improvements of the search,
+    # from the mildest to the best on the tuning draws, each scored on new plants against the
+    # untuned design there; the best feasible one is kept (else the untuned design). A design
+    # tuned to its own draws can lose plants it never saw; this is where that shows.
+    val_spec = spec.mc(spec.validation_seed)
+    val_base = evaluate(model, name, {}, val_spec, out_dir, **run)
+    val_ref = _outcome(val_base, cap)
+    chosen, chosen_val, val_best = history[0], val_ref, 1.0
+    for i in [i for i in path if i != 0][-VALIDATED:]:
+        h = history[i]
+        res = evaluate(model, name, h["overrides"], val_spec, out_dir, **run)
+        o = _outcome(res, cap)
+        o["lost_settled"] = float(np.mean(val_base.settled & ~res.settled))
+        f, ok = _score(o, val_ref)
+        h["validation"] = {"objective": f, "feasible": ok, **o}
+        if ok and f < val_best:
+            chosen, chosen_val, val_best = h, o, f
     over = chosen["overrides"]
     tunables = []
     written0 = candidate_overrides(active, np.ones(len(active)))   # the untuned, as written
@@ -422,7 +459,7 @@ def tune(model, scenario: str | None = None, spec: TuneSpec | None = None, out_d
         untuned = _get(written0, tun.path)
         tunables.append({"path": tun.path, "rule": tun.rule, "bounds": [tun.low, tun.high],
                          "untuned": untuned, "tuned": _get(over, tun.path), "factor": a})
-    after_in = evaluate(model, name, over, mc, out_dir, **run) if over else base
+    after_in = ensembles[chosen["evaluation"]]
     check = spec.mc(spec.out_of_sample_seed)
     before_out = evaluate(model, name, {}, check, out_dir, **run)
     after_out = evaluate(model, name, over, check, out_dir, **run)
@@ -436,6 +473,10 @@ def tune(model, scenario: str | None = None, spec: TuneSpec | None = None, out_d
         overrides=over, history=tuple(history),
         before={"objective": history[0]["objective"], **_outcome(base, cap)}, after=after,
         check_before=_outcome(before_out, cap), check_after=_outcome(after_out, cap),
+        validation={"seed": spec.validation_seed, "candidates": len(
+            [h for h in history if "validation" in h]),
+                    "before": {"objective": 1.0, **val_ref},
+                    "after": {"objective": val_best, **chosen_val}},
         constraints={"settled_fraction_min": ref["settled_fraction"],
                      "tv_u_median_max": TV_FACTOR * (ref["tv_u_median"] or 0.0),
                      "iae_cap": cap},

@@ -32,6 +32,7 @@ def tune_json(res, tuned_file=None) -> dict:
         "settings": res.overrides, "changed": bool(res.overrides),
         "tunables": list(res.tunables), "skipped": list(res.skipped),
         "before": res.before, "after": res.after,
+        "validation": res.validation,
         "check": {"seed": s.out_of_sample_seed, "before": res.check_before,
                   "after": res.check_after},
         "history": [{k: v for k, v in h.items()} for h in res.history],
@@ -53,8 +54,10 @@ def tune_markdown(res, tuned_file=None) -> str:
              f"{j['max_evals']} ({j['optimizer']}). Objective: mean IAE, a draw's IAE capped "
              f"at {_g(res.constraints['iae_cap'])}; constraints: settled fraction ≥ "
              f"{percent(res.constraints['settled_fraction_min'])} %, median TV(u) ≤ "
-             f"{_g(res.constraints['tv_u_median_max'])}. Checked out of sample on "
-             f"{j['samples']} new draws (seed {j['check_seed']}).", ""]
+             f"{_g(res.constraints['tv_u_median_max'])}. The result is the best of the search's "
+             f"last improvements ({res.validation['candidates']} re-scored) on "
+             f"{j['samples']} validation draws (seed {res.validation['seed']}), checked on "
+             f"{j['samples']} draws neither step saw (seed {j['check_seed']}).", ""]
     if tuned_file is not None:
         lines += [f"Tuned model: `{tuned_file}`" + ("" if res.overrides else
                   " (unchanged: no feasible candidate beat the untuned design)"), ""]
@@ -66,7 +69,9 @@ def tune_markdown(res, tuned_file=None) -> str:
         lines.append(f"| `{sk['path']}` | not tuned: {sk['reason']} | | | | |")
     lines += ["", "| draws | design | settled | diverged | mean IAE | median IAE | "
                   "median TV(u) |", "|---|---|---|---|---|---|---|"]
+    val = res.validation
     for label, pair in ((f"tuning (seed {j['seed']})", (res.before, res.after)),
+                        (f"selection (seed {val['seed']})", (val["before"], val["after"])),
                         (f"check (seed {j['check_seed']})", (res.check_before, res.check_after))):
         for name, o in zip(("before", "after"), pair):
             lines.append(f"| {label} | {name} | {percent(o['settled_fraction'])} % | "

@@ -80,7 +80,7 @@ def test_text_report_and_default_file_name(tmp_path, capsys):
     code, out, err = _run(capsys, "tune", CH3, *TINY, "--max-evals", "1", "--report",
                           tmp_path, "--out", tmp_path / "mine.yaml")
     assert code == 0, err
-    assert "out of sample (seed 1): median IAE" in out
+    assert "out of sample (seed 2): median IAE" in out
     assert f"wrote {tmp_path / 'mine.yaml'}" in out
     # one candidate is the untuned design: the file is the original, byte for byte
     assert (tmp_path / "mine.yaml").read_text() == CH3.read_text()
@@ -103,6 +103,7 @@ def test_bad_options_exit_2(argv, message, capsys):
     (["--out", str(CH3)], "is the model file itself"),
     (["--out", "x.txt"], "give a .yaml file name"),
     (["--seed", "3", "--check-seed", "3"], "needs other draws than the tuning's"),
+    (["--seed", "3", "--check-seed", "4"], "and the selection's (seed + 1)"),
     (["--scenario", "nope"], "no scenario 'nope'"),
     (["--scheduler", " "], "--scheduler needs an address"),
 ])
