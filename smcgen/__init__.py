@@ -42,6 +42,7 @@ _LAZY = {
     "SimResult": "smcgen.sim",
     "simulate": "smcgen.scenario", "run_montecarlo": "smcgen.scenario",
     "MonteCarloSpec": "smcgen.scenario",
+    "tune": "smcgen.scenario.tune", "TuneSpec": "smcgen.scenario.tune",
 }
 
 __all__ = ["__version__", "SmcgenError", "ModelError", "AnalysisError", "SynthesisError",

@@ -394,6 +394,10 @@ def tune(model, scenario: str | None = None, spec: TuneSpec | None = None, out_d
                          "--spread, or change the settings by hand first)", None, model.source)
     cap = IAE_CAP * ref["median_iae"]
     ref = _outcome(base, cap)
+    if not ref["mean_capped_iae"] > 0:
+        raise ModelError(f"the untuned design has an IAE of 0 on every draw of scenario "
+                         f"'{name}': nothing to improve (choose a scenario with an initial "
+                         "error, a setpoint step or a disturbance)", None, model.source)
     lo = np.log([t.low for t, _ in active])
     hi = np.log([t.high for t, _ in active])
     cache: dict = {}
