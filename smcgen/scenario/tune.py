@@ -24,15 +24,20 @@ excess of the median TV(u) over twice the untuned one. With common random number
 are paired, and a candidate also pays ``SETTLED_PENALTY`` per unit fraction of the draws it
 loses (settled untuned, not settled with it) even when it wins as many others: a design
 that trades plants is a gamble on the next draws, one that keeps every plant generalises
-(the out-of-sample check, below, is what shows it). The penalties keep the objective
-finite and graded for the simplex.
+(the out-of-sample check, below, is what shows it). ``SATURATION_PENALTY`` per unit fraction
+of the draws on which the candidate clips the command and the untuned design does not stands
+for losses too rare to show in the sample. The penalties keep the objective finite and graded
+for the simplex.
 
 Selection: the search's successive improvements (its best feasible candidate each time it
-improved, the last ``VALIDATED``) are scored again on ``spec.samples`` *validation* draws
-(seed + 1) against the untuned design there, and the best one feasible there is the result;
-none: the untuned design (the file is written unchanged). On tanks_rd3 the best candidate on
-the tuning draws kept every one of them and lost 2 % of new plants (a stiffer loop saturates
-the pump and a level overshoots its region); a train/validation split is the standard remedy.
+improved, the last ``VALIDATED``) are scored again on ``VALIDATION_FACTOR`` ×
+``spec.samples`` *validation* draws (seed + 1) against the untuned design there, and the
+best one feasible there (and with a one-sided 95 % bound of won − lost plants ≥ 0) is the
+result; none: the untuned design (the file is written
+unchanged). On tanks_rd3 the best candidate on the tuning draws kept every one of them and
+lost 2 % of new plants (a stiffer loop saturates the pump and a level overshoots its region),
+and with validation on as many draws as the tuning, one plant in 400; a train/validation
+split, with more validation draws than tuning ones for losses that rare, is the remedy.
 ``check`` then reports both designs on draws neither step saw (seed + 2, or ``check_seed``).
 
 Search: :func:`scipy.optimize.minimize` with Nelder–Mead over log a, a the factor of each
@@ -62,16 +67,23 @@ from smcgen.sim.tune_report import tune_json, write_tune_report
 
 __all__ = ["TuneSpec", "TuneResult", "tune", "evaluate", "active_tunables",
            "candidate_overrides", "tuned_model_text", "write_tune_report", "tune_json",
-           "IAE_CAP", "SETTLED_PENALTY", "TV_FACTOR", "VALIDATED"]
+           "IAE_CAP", "SETTLED_PENALTY", "SATURATION_PENALTY", "TV_FACTOR", "VALIDATED",
+           "VALIDATION_FACTOR"]
 
 #: IAE of a draw is capped at this multiple of the untuned median IAE (and NaN -> the cap).
 IAE_CAP = 10.0
 #: Objective penalty per unit of settled fraction below the untuned design's.
 SETTLED_PENALTY = 20.0
+#: Objective penalty per unit fraction of the draws on which the candidate clips the command
+#: and the untuned design does not: a clipped loop has left its design, and on tanks_rd3 that
+#: is how a stiffer candidate loses rare plants (a level overshoots its region).
+SATURATION_PENALTY = 2.0
 #: Median TV(u) allowed, as a multiple of the untuned design's.
 TV_FACTOR = 2.0
 #: Improvements of the search re-scored on the validation draws to choose the result.
-VALIDATED = 6
+VALIDATED = 10
+#: Validation draws per tuning draw: a plant lost once in a few hundred must show there.
+VALIDATION_FACTOR = 4
 _DIGITS = 6               # significant digits of a written setting
 
 
@@ -315,6 +327,21 @@ def _outcome(res, cap: float | None = None) -> dict:
     return out
 
 
+def _paired(o: dict, base, res) -> None:
+    """Add the draw-by-draw comparisons with the untuned ensemble ``base`` (same draws)."""
+    won, lost = ~base.settled & res.settled, base.settled & ~res.settled
+    o["lost_settled"] = float(np.mean(lost))
+    o["won_settled"] = float(np.mean(won))
+
+    def saturates(r):
+        return np.nan_to_num(np.asarray(r.metrics["saturated_time"], float)) > 0
+    o["new_saturated"] = float(np.mean(saturates(res) & ~saturates(base)))
+    # one-sided 95 % bound on (won - lost)/N: a tie of rare events is not a proof of no loss
+    n = len(base.settled)
+    o["settled_gain_lower"] = float((won.sum() - lost.sum()
+                                     - 1.645 * math.sqrt(won.sum() + lost.sum())) / n)
+
+
 def _score(o: dict, ref: dict) -> tuple[float, bool]:
     """(objective, feasible) of an outcome against the untuned one (module docstring)."""
     f = o["mean_capped_iae"] / ref["mean_capped_iae"]
@@ -322,7 +349,8 @@ def _score(o: dict, ref: dict) -> tuple[float, bool]:
     tv_max = TV_FACTOR * (ref["tv_u_median"] or 0.0)
     tv = o["tv_u_median"] if o["tv_u_median"] is not None else math.inf
     excess = max(0.0, tv / tv_max - 1.0) if tv_max > 0 else (0.0 if tv <= 0 else 1.0)
-    f += SETTLED_PENALTY * (short + o["lost_settled"]) + min(excess, 1e3)
+    f += (SETTLED_PENALTY * (short + o["lost_settled"]) + min(excess, 1e3)
+          + SATURATION_PENALTY * o["new_saturated"])
     return float(f), bool(short <= 1e-12 and excess <= 0.0)
 
 
@@ -416,8 +444,7 @@ def tune(model, scenario: str | None = None, spec: TuneSpec | None = None, out_d
             raise _Budget
         res = base if not history else evaluate(model, name, over, mc, out_dir, **run)
         o = _outcome(res, cap)
-        # paired over the common draws: the plants this candidate loses (settled untuned)
-        o["lost_settled"] = float(np.mean(base.settled & ~res.settled))
+        _paired(o, base, res)
         f, ok = _score(o, ref)
         cache[key] = f
         ensembles[len(history)] = res
@@ -443,7 +470,8 @@ def tune(model, scenario: str | None = None, spec: TuneSpec | None = None, out_d
     # from the mildest to the best on the tuning draws, each scored on new plants against the
     # untuned design there; the best feasible one is kept (else the untuned design). A design
     # tuned to its own draws can lose plants it never saw; this is where that shows.
-    val_spec = spec.mc(spec.validation_seed)
+    val_spec = replace(spec.mc(spec.validation_seed),
+                       samples=min(VALIDATION_FACTOR * spec.samples, 10_000_000))
     val_base = evaluate(model, name, {}, val_spec, out_dir, **run)
     val_ref = _outcome(val_base, cap)
     chosen, chosen_val, val_best = history[0], val_ref, 1.0
@@ -451,8 +479,9 @@ def tune(model, scenario: str | None = None, spec: TuneSpec | None = None, out_d
         h = history[i]
         res = evaluate(model, name, h["overrides"], val_spec, out_dir, **run)
         o = _outcome(res, cap)
-        o["lost_settled"] = float(np.mean(val_base.settled & ~res.settled))
+        _paired(o, val_base, res)
         f, ok = _score(o, val_ref)
+        ok = ok and o["settled_gain_lower"] >= 0
         h["validation"] = {"objective": f, "feasible": ok, **o}
         if ok and f < val_best:
             chosen, chosen_val, val_best = h, o, f
