@@ -187,7 +187,7 @@ _REF = "smcgen.runtime.reference"
 # Structural choices (scheme, predictor, integral on or off, observer, bounds, which are facts
 # of the uncertainty, not knobs) stay the user's.
 _SURFACE = Tunable("sliding.c", "roots", doc="surface rate: every root of the sliding "
-                   "polynomial scaled by a (rho >= 2, or with integral action)")
+                   "polynomial scaled by a (relative degree >= 2)")
 _NONLINEAR = (
     _SURFACE,
     Tunable("beta", doc="boundary layer (delta unit)"),

@@ -201,9 +201,10 @@ def active_tunables(scheme, resolved: dict, section: dict, scenario_overrides: d
             skipped.append({"path": tun.path, "reason": "the scenario's controller: sets it"})
         elif tun.rule == "roots":
             surface = _surface(resolved)
-            if surface is None or len(surface[0]) < 2:
-                skipped.append({"path": tun.path, "reason": "no surface root to move (relative "
-                                "degree 1 without integral action)"})
+            if surface is None or len(surface[0]) - surface[1] < 2:
+                # relative degree 1: δ = e (+ c_0 σ), whose only root is integral.gain's
+                skipped.append({"path": tun.path, "reason": "no surface root to move "
+                                "(relative degree 1; the integral root is integral.gain)"})
             elif "Q" in (section.get("sliding") or {}):
                 skipped.append({"path": tun.path, "reason": "an optimal surface (sliding.Q)"})
             else:
