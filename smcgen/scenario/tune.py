@@ -24,10 +24,10 @@ excess of the median TV(u) over twice the untuned one. With common random number
 are paired, and a candidate also pays ``SETTLED_PENALTY`` per unit fraction of the draws it
 loses (settled untuned, not settled with it) even when it wins as many others: a design
 that trades plants is a gamble on the next draws, one that keeps every plant generalises
-(the out-of-sample check, below, is what shows it). ``SATURATION_PENALTY`` per unit fraction
-of the draws on which the candidate clips the command and the untuned design does not stands
-for losses too rare to show in the sample. The penalties keep the objective finite and graded
-for the simplex.
+(the out-of-sample check, below, is what shows it). The penalties keep the objective finite
+and graded for the simplex. (A penalty on draws newly clipping the command was tried as a
+proxy of rare losses and dropped: on tanks_rd3 every stiffer candidate clips the pump in the
+first seconds on 98 % of the draws, harmlessly, so it forbade every improvement.)
 
 Selection: the search's successive improvements (its best feasible candidate each time it
 improved, the last ``VALIDATED``) are scored again on ``VALIDATION_FACTOR`` ×
@@ -67,17 +67,13 @@ from smcgen.sim.tune_report import tune_json, write_tune_report
 
 __all__ = ["TuneSpec", "TuneResult", "tune", "evaluate", "active_tunables",
            "candidate_overrides", "tuned_model_text", "write_tune_report", "tune_json",
-           "IAE_CAP", "SETTLED_PENALTY", "SATURATION_PENALTY", "TV_FACTOR", "VALIDATED",
+           "IAE_CAP", "SETTLED_PENALTY", "TV_FACTOR", "VALIDATED",
            "VALIDATION_FACTOR"]
 
 #: IAE of a draw is capped at this multiple of the untuned median IAE (and NaN -> the cap).
 IAE_CAP = 10.0
 #: Objective penalty per unit of settled fraction below the untuned design's.
 SETTLED_PENALTY = 20.0
-#: Objective penalty per unit fraction of the draws on which the candidate clips the command
-#: and the untuned design does not: a clipped loop has left its design, and on tanks_rd3 that
-#: is how a stiffer candidate loses rare plants (a level overshoots its region).
-SATURATION_PENALTY = 2.0
 #: Median TV(u) allowed, as a multiple of the untuned design's.
 TV_FACTOR = 2.0
 #: Improvements of the search re-scored on the validation draws to choose the result.
@@ -350,8 +346,7 @@ def _score(o: dict, ref: dict) -> tuple[float, bool]:
     tv_max = TV_FACTOR * (ref["tv_u_median"] or 0.0)
     tv = o["tv_u_median"] if o["tv_u_median"] is not None else math.inf
     excess = max(0.0, tv / tv_max - 1.0) if tv_max > 0 else (0.0 if tv <= 0 else 1.0)
-    f += (SETTLED_PENALTY * (short + o["lost_settled"]) + min(excess, 1e3)
-          + SATURATION_PENALTY * o["new_saturated"])
+    f += SETTLED_PENALTY * (short + o["lost_settled"]) + min(excess, 1e3)
     return float(f), bool(short <= 1e-12 and excess <= 0.0)
 
 
