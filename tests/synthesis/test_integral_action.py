@@ -109,6 +109,7 @@ def _negated_input_cstr():
     assert old_input in text and "UA/(V*rho*Cp)*(Tc - T)" in text
     text = text.replace(old_input, "  w: -300.0          # K, minus the jacket temperature")
     text = text.replace("UA/(V*rho*Cp)*(Tc - T)", "UA/(V*rho*Cp)*(-w - T)")
+    text = text.replace("Tc: K}", "w: K}")                      # the units line
     return load_model_text(text, "cstr_negated_input.yaml")
 
 
