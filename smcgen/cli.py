@@ -87,6 +87,16 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     m.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show tracebacks on errors")
+    r = sub.add_parser("report", help="derivation report: the model, its analysis, the "
+                                      "synthesized law and the scenarios, for review")
+    r.add_argument("model", help="model file with a controller section")
+    r.add_argument("--format", choices=["html", "md"], default="html",
+                   help="html (formulas as MathML, no script) or md (LaTeX math); default html")
+    r.add_argument("--out", help="report folder (default: reports/NAME/derivation)")
+    r.add_argument("--scenario", action="append",
+                   help="run only this scenario (repeatable; default: every scenario)")
+    r.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show tracebacks on errors")
     g = sub.add_parser("regenerate", help="emit the C of every shipped model into generated/")
     g.add_argument("--models", default="models", help="folder of model files (default: models)")
     g.add_argument("--out", default="generated", help="output folder (default: generated)")
@@ -226,6 +236,22 @@ def _identify(args) -> int:
     for f in (args.out, args.plot):
         if f:
             print(f"wrote {f}")
+    return 0
+
+
+def _report(args) -> int:
+    from pathlib import Path
+
+    from smcgen.pipeline import load_model
+    from smcgen.scenario.derivation import write_derivation_report
+    model = load_model(args.model)
+    if model.controller is None:
+        raise _UsageError(f"{model.source}: the model has no controller section; the "
+                          "derivation report shows a controller's design (add 'controller:', "
+                          "docs/model-format.md §3)")
+    out = _folder(args.out, Path("reports") / model.name / "derivation")
+    for f in write_derivation_report(model, out, args.format, args.scenario):
+        print(f"wrote {f}")
     return 0
 
 
@@ -372,7 +398,7 @@ def _run(args) -> int:
     try:
         return {"analyze": _analyze, "compile": _compile, "fmu": _fmu, "simulate": _simulate,
                 "regenerate": _regenerate, "identify": _identify,
-                "montecarlo": _montecarlo}[args.command](args)
+                "montecarlo": _montecarlo, "report": _report}[args.command](args)
     except BrokenPipeError:
         # the reader of stdout went away (`smcgen ... | head`): stop quietly, as Unix tools do
         import os

@@ -31,8 +31,11 @@ def _lines(ax, t, values, label, **kw):
 
 
 def scenario_png(runs: dict, *, title: str, time_unit: str, output: str, input_name: str,
-                 input_op: float, states=None) -> bytes:
+                 input_op: float, states=None, units=None) -> bytes:
     """One figure as PNG bytes; ``runs`` maps a label to a SimResult.
+
+    ``units`` (optional) maps the output's state and the input to their units, shown in
+    the axis labels (``T − T_op [K]``).
 
     Every user text (title, labels, variable names, units) is shown literally. The
     figure is a bare :class:`~matplotlib.figure.Figure`, not registered with pyplot, so
@@ -44,14 +47,14 @@ def scenario_png(runs: dict, *, title: str, time_unit: str, output: str, input_n
     fig = Figure(figsize=(8, 2.3 * n_ax + 0.6))
     axes = fig.subplots(n_ax, 1, sharex=True)
     _draw(axes, runs, adaptive, observed, time_unit=time_unit, output=output,
-          input_name=input_name, input_op=input_op, states=states)
+          input_name=input_name, input_op=input_op, states=states, units=units or {})
     fig.suptitle(literal(title), fontsize=10)
     fig.tight_layout()
     return figure_png(fig)
 
 
 def _draw(axes, runs, adaptive, observed, *, time_unit, output, input_name, input_op,
-          states):
+          states, units):
     for label, res in runs.items():
         _lines(axes[0], res.t, res.y, label if not res.extra else f"y, {label}")
         for name, values in res.extra.items():
@@ -73,8 +76,11 @@ def _draw(axes, runs, adaptive, observed, *, time_unit, output, input_name, inpu
     for i in range(1 if r.ndim == 1 else r.shape[1]):
         axes[0].plot(first.t, r if r.ndim == 1 else r[:, i], "k--", linewidth=0.8,
                      label="setpoint" if i == 0 else None)
-    axes[0].set_ylabel(literal(f"{output} − {output}_op" if output != "y" else "y (deviation)"))
-    axes[1].set_ylabel(literal(input_name))
+    out_unit = f" [{units[output]}]" if output in units else ""
+    in_unit = f" [{units[input_name]}]" if input_name in units else ""
+    axes[0].set_ylabel(literal((f"{output} − {output}_op" if output != "y" else "y (deviation)")
+                               + out_unit))
+    axes[1].set_ylabel(literal(input_name + in_unit))
     lo, hi = first.u_limits
     for lim in (lo, hi):
         if np.isfinite(lim) and abs(lim) < 1e9:      # "no limit" is not drawn

@@ -18,8 +18,8 @@ from smcgen.files import Staged, unique_filenames
 from smcgen.schemes import Status
 from smcgen.sim.plots import scenario_png
 
-__all__ = ["report_json", "metrics_markdown", "figure_files", "write_report", "METRIC_KEYS",
-           "PROCESS_KEYS"]
+__all__ = ["report_json", "metrics_markdown", "figure_files", "figure_pngs", "write_report",
+           "METRIC_KEYS", "PROCESS_KEYS"]
 
 METRIC_KEYS = ("iae", "ise", "settling_time", "overshoot", "tv_u", "max_abs_u",
                "saturated_time", "final_error")
@@ -140,18 +140,12 @@ def figure_files(results: dict, scenarios) -> dict:
     return {files[k]: names for k, names in groups.items()}
 
 
-def write_report(out_dir, *, title: str, time_unit: str, output: str, input_name: str,
-                 input_op: float, results: dict, scenarios, states=None) -> dict:
-    """Write metrics and plots; returns ``{"json": obj, "files": [paths]}``.
-
-    The folder is created if missing; the files replace earlier ones of the same name
-    (a symbolic link among them is replaced, never written through).
-    """
-    out = Path(out_dir)
-    obj = report_json(results)
-    st = Staged()
-    st.add(out / "metrics.json", json.dumps(obj, indent=2, allow_nan=False) + "\n")
-    st.add(out / "metrics.md", metrics_markdown(title, results, scenarios))
+def figure_pngs(results: dict, scenarios, *, title: str, time_unit: str, output: str,
+                input_name: str, input_op: float, states=None, units=None) -> dict:
+    """``{file name: PNG bytes}`` of :func:`figure_files`: each figure's scenarios (and
+    their baselines) in the same axes, the thesis figure in the title; ``units`` maps a
+    state or input name to its unit for the axis labels."""
+    pngs: dict = {}
     for fname, names in figure_files(results, scenarios).items():
         fig = scenarios[names[0]].get("figure")
         label = f" (thesis Fig. {fig})" if fig else ""
@@ -168,7 +162,26 @@ def write_report(out_dir, *, title: str, time_unit: str, output: str, input_name
         for n in names:
             for bname, (bres, _) in (results[n][2].get("baselines") or {}).items():
                 runs.setdefault(bname, bres)
-        st.add(out / fname, scenario_png(runs, title=full, states=states, time_unit=time_unit,
-                                         output=output, input_name=input_name,
-                                         input_op=input_op))
+        pngs[fname] = scenario_png(runs, title=full, states=states, time_unit=time_unit,
+                                   output=output, input_name=input_name,
+                                   input_op=input_op, units=units)
+    return pngs
+
+
+def write_report(out_dir, *, title: str, time_unit: str, output: str, input_name: str,
+                 input_op: float, results: dict, scenarios, states=None) -> dict:
+    """Write metrics and plots; returns ``{"json": obj, "files": [paths]}``.
+
+    The folder is created if missing; the files replace earlier ones of the same name
+    (a symbolic link among them is replaced, never written through).
+    """
+    out = Path(out_dir)
+    obj = report_json(results)
+    st = Staged()
+    st.add(out / "metrics.json", json.dumps(obj, indent=2, allow_nan=False) + "\n")
+    st.add(out / "metrics.md", metrics_markdown(title, results, scenarios))
+    for fname, data in figure_pngs(results, scenarios, title=title, time_unit=time_unit,
+                                   output=output, input_name=input_name, input_op=input_op,
+                                   states=states).items():
+        st.add(out / fname, data)
     return {"json": obj, "files": st.commit()}
