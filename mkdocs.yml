@@ -69,6 +69,7 @@ nav:
       - Embedding (C contract): c-contract.md
       - FMU export: fmu.md
       - JSON outputs: json-outputs.md
+      - Derivation report: report.md
       - Security: security.md
       - Budgets: budgets.md
       - Files written: files.md
