@@ -24,8 +24,7 @@ from conftest import MODELS
 import smcgen
 from smcgen.ir import thaw
 from smcgen.pipeline import analysis_json
-from smcgen.scenario.derivation import SECTIONS, derivation_report, flatten, \
-    write_derivation_report
+from smcgen.scenario.derivation import SECTIONS, derivation_report, flatten, write_derivation_report
 from smcgen.sim.document import MATHML_CORE, MAX_OPS, Math, mathml_core
 
 MODELS_BY_SCHEME = {"adaptive_smc": "cstr_unstable", "seom_smc": "ch4_vdv_nonisothermal",
