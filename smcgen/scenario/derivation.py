@@ -374,8 +374,11 @@ def _scenario_section(doc, model, results, files):
     rows = []
     for name, (_, met, _) in results.items():
         rows.append([name, model.scenarios[name].get("figure") or "",
-                     *(met[k] for k in METRIC_KEYS), met["status_flags"]])
+                     *("—" if met[k] is None else f"{met[k]:.4g}" for k in METRIC_KEYS),
+                     met["status_flags"]])
     doc.table(["scenario", "figure", *METRIC_KEYS, "status_flags"], rows)
+    doc.para("Metrics as smcgen simulate computes them (docs/json-outputs.md): u in "
+             "deviation units; status_flags as the generated controller reports them.")
     for fname, names in files.items():
         fig = model.scenarios[names[0]].get("figure")
         doc.image(fname, (f"Thesis Fig. {fig}: " if fig else "") + ", ".join(names))
