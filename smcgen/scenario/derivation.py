@@ -123,12 +123,10 @@ def _poly(coeffs, var: str = "s"):
 
 def _description(model) -> str | None:
     """The model file's ``description`` (the model stage keeps no copy of it)."""
+    import yaml
     try:
-        import yaml
         data = yaml.safe_load(Path(model.source).read_text(encoding="utf-8"))
-    except (OSError, ValueError, ImportError):
-        return None
-    except Exception:  # noqa: BLE001 - a YAML error: the file loaded before, so say nothing
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):   # the file changed since loading
         return None
     d = data.get("description") if isinstance(data, dict) else None
     return d if isinstance(d, str) else None
@@ -140,7 +138,7 @@ def _unit(model, name: str) -> str:
 
 # --- sections ----------------------------------------------------------------------------
 
-def _model_section(doc, model, an, aj, flat):
+def _model_section(doc, model):
     doc.heading("Model", "model")
     desc = _description(model)
     doc.para(f"Model {model.name} from {model.source}; time in {model.time_unit}."
@@ -416,7 +414,7 @@ def derivation_report(model, fmt: str = "html", build_dir="build", scenarios=Non
                            states=list(ss.states) if ss is not None else None,
                            units=dict(model.units))
     doc = Document(f"Derivation report: {model.title}")
-    _model_section(doc, model, an, aj, flat)
+    _model_section(doc, model)
     _lie_section(doc, model, an)
     _rd_section(doc, model, an, flat)
     _lin_section(doc, model, an, flat)

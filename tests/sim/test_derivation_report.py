@@ -4,6 +4,8 @@
   seom_smc (ch4_vdv_nonisothermal), nmp_smc (chemostat_nmp), a linear scheme (ex2_1_fopdt);
 - every number in a table is the run's: parsed back from the HTML and the Markdown and
   compared with ``analysis_json`` and ``law.settings`` under the JSON path the row names;
+- the bounds say how they were found: given, sampled (the sliding condition checked by
+  sampling) or certified (with the sampled value and the gap);
 - user text is escaped; Markdown has ``$`` math, HTML only MathML Core elements; large
   expressions are summarized; the report is byte-for-byte deterministic (no timestamps);
 - the HTML opens in headless Chromium without console errors, its MathML is in the DOM and
@@ -109,6 +111,10 @@ def test_every_number_is_the_runs(scheme, fmt):
     if scheme == "nmp_smc":
         must += ["controller.settings.nmp.epsilon", "controller.settings.nmp.outer_gain"]
     assert set(must) <= set(rows), set(must) - set(rows)
+    _check_rows(rows, truth)
+
+
+def _check_rows(rows: dict, truth: dict) -> None:
     for key, cell in rows.items():
         if key.startswith("operating_point."):     # the model section's table: 3rd column
             continue
@@ -117,6 +123,27 @@ def test_every_number_is_the_runs(scheme, fmt):
         assert len(got) == len(want), (key, cell, want)
         for g, w in zip(got, want):
             assert abs(g - w) <= 1e-7 * max(1.0, abs(w)), (key, cell, want)
+
+
+def test_certified_bounds_are_given_with_their_gap(tmp_path):
+    text = (MODELS / "cstr_unstable.yaml").read_text()
+    p = tmp_path / "cstr_certified.yaml"
+    p.write_text(text.replace("  scheme: adaptive_smc\n", "  scheme: adaptive_smc\n"
+                              "  bounds: certified\n", 1))
+    model = smcgen.load_model(p)
+    md, _ = derivation_report(model, "md", tmp_path / "b", scenarios=())
+    settings = thaw(smcgen.synthesize(model).settings)
+    cert = settings["bounds"]["certified"]
+    for q in ("f_max", "b_min"):
+        assert f"{q} ({'3.16' if q == 'f_max' else '3.17'}) = {settings['bounds'][q]:.8g}: " \
+               f"guaranteed" in md
+        assert f"sampled value {cert[q]['sampled']:.8g}, gap {cert[q]['gap']:.4g}" in md
+    assert "checked over the uncertain box by sampling" not in md
+    rows = _rows_md(md)
+    assert "controller.settings.bounds.certified.f_max.gap" in rows
+    _check_rows(rows, flatten({"controller": {"settings": settings}}) | flatten(
+        {k: v for k, v in analysis_json(smcgen.analyze(model)).items()
+         if k not in ("controller", "notes")}))
 
 
 def test_the_operating_point_is_the_runs():
