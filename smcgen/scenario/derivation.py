@@ -96,7 +96,7 @@ def _kv(doc: Document, flat: dict, prefixes, labels=None, prefix_key: str = "") 
     for k, v in flat.items():
         if any(k == p or k.startswith(p + ".") for p in prefixes) and _numeric(v):
             key = f"{prefix_key}{k}"
-            rows.append([labels.get(k, k.rsplit(".", 1)[-1].replace("_", " ")), key, v])
+            rows.append([labels.get(k, k.replace(".", " ").replace("_", " ")), key, v])
             keys.append(key)
     if rows:
         doc.table(["quantity", "JSON path", "value"], rows, keys)

@@ -1,7 +1,8 @@
 """The derivation report (``smcgen report``, smcgen/scenario/derivation.py, docs/report.md).
 
 - every section is there for a model of each kind of scheme: adaptive_smc (cstr_unstable),
-  seom_smc (ch4_vdv_nonisothermal), nmp_smc (chemostat_nmp), a linear scheme (ex2_1_fopdt);
+  seom_smc (ch4_vdv_nonisothermal), nmp_smc (chemostat_nmp), a linear scheme (ex2_1_fopdt),
+  smc_nfc with a sliding observer (ch5_cstr);
 - every number in a table is the run's: parsed back from the HTML and the Markdown and
   compared with ``analysis_json`` and ``law.settings`` under the JSON path the row names;
 - the bounds say how they were found: given, sampled (the sliding condition checked by
@@ -30,7 +31,8 @@ from smcgen.scenario.derivation import SECTIONS, derivation_report, flatten, wri
 from smcgen.sim.document import MATHML_CORE, MAX_OPS, Math, mathml_core
 
 MODELS_BY_SCHEME = {"adaptive_smc": "cstr_unstable", "seom_smc": "ch4_vdv_nonisothermal",
-                    "nmp_smc": "chemostat_nmp", "fopdt_smc": "ex2_1_fopdt"}
+                    "nmp_smc": "chemostat_nmp", "fopdt_smc": "ex2_1_fopdt",
+                    "smc_nfc": "ch5_cstr"}      # ch5_cstr: the one with a sliding observer
 CHROMIUM = "/usr/bin/chromium"
 NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:e[-+]?\d+)?(?:[-+](?:\d+\.?\d*)(?:e[-+]?\d+)?i)?")
 
@@ -110,6 +112,9 @@ def test_every_number_is_the_runs(scheme, fmt):
         must += ["seom.epsilon", "seom.psi_zero_polynomials.1"]
     if scheme == "nmp_smc":
         must += ["controller.settings.nmp.epsilon", "controller.settings.nmp.outer_gain"]
+    if scheme == "smc_nfc":
+        must = [m for m in must if ".bounds." not in m and ".gain." not in m and m != \
+                "controller.settings.beta"] + ["observer.poles", "observer.gains.x2"]
     assert set(must) <= set(rows), set(must) - set(rows)
     _check_rows(rows, truth)
 
