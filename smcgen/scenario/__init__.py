@@ -7,7 +7,8 @@ the stages together for a scenario: the controller through :mod:`smcgen.pipeline
 (compiled, or the Python reference of :mod:`smcgen.runtime.reference`), the true plant
 (:mod:`smcgen.scenario.plant`), the engines of :mod:`smcgen.sim` and the baselines of
 :mod:`smcgen.synthesis.baselines`. ``run`` (one scenario), ``montecarlo`` (many draws),
-``plant`` (the true plant as numeric functions and as the compiled runner's model).
+``plant`` (the true plant as numeric functions and as the compiled runner's model),
+``derivation`` (the derivation report of ``smcgen report``, rendered by ``document``).
 """
 from smcgen.scenario.montecarlo import MonteCarloResult, MonteCarloSpec, run_montecarlo
 from smcgen.scenario.run import compile_runner, controller_dir, run_scenario, simulate

@@ -23,8 +23,8 @@ from smcgen.errors import ModelError
 from smcgen.files import Staged
 from smcgen.ir import ProcessKind, thaw
 from smcgen.pipeline import analysis_json, analyze, synthesize
+from smcgen.scenario.document import Document, Math
 from smcgen.scenario.run import run_scenario
-from smcgen.sim.document import Document, Math
 from smcgen.sim.report import METRIC_KEYS, figure_files, figure_pngs
 
 __all__ = ["derivation_report", "write_derivation_report", "flatten", "SECTIONS"]

@@ -28,7 +28,7 @@ import smcgen
 from smcgen.ir import thaw
 from smcgen.pipeline import analysis_json
 from smcgen.scenario.derivation import SECTIONS, derivation_report, flatten, write_derivation_report
-from smcgen.sim.document import MATHML_CORE, MAX_OPS, Math, mathml_core
+from smcgen.scenario.document import MATHML_CORE, MAX_OPS, Math, mathml_core
 
 MODELS_BY_SCHEME = {"adaptive_smc": "cstr_unstable", "seom_smc": "ch4_vdv_nonisothermal",
                     "nmp_smc": "chemostat_nmp", "fopdt_smc": "ex2_1_fopdt",
@@ -199,7 +199,7 @@ def test_html_has_only_mathml_core_elements():
 
 
 def test_deprecated_mfenced_is_rewritten():
-    from smcgen.sim.document import _unfence
+    from smcgen.scenario.document import _unfence
     got = _unfence('<mfenced open="[" close="]"><mi>x</mi></mfenced><mfenced><mn>1</mn>'
                    "</mfenced>")
     assert got == "<mrow><mo>[</mo><mi>x</mi><mo>]</mo></mrow><mrow><mo>(</mo><mn>1</mn>" \
