@@ -195,7 +195,10 @@ def boundary_layer(lam: float, rho: int, span: float, f_max: float, b_min: float
     >>> round(boundary_layer(8.49, 1, 40.0, 21.0, 0.8, 8.49, 0.01)[0], 4)
     0.6324
     >>> round(boundary_layer(8.49, 1, 40.0, 21.0, 0.8, 8.49, 0.01, k_noise=15.0)[0], 4)
-    4.0323
+    3.5
+
+    (K = 15: k̂(0) = 8.49 would leave less than K/2, so K − k̂(0) = 7.5 and
+    β = 21/(0.8 × 7.5) = 3.5.)
     """
     steady = STEADY_FRACTION * span * lam ** (rho - 1)
     target, why = LAYER_GAIN_TS / ts, "the sampled loop stays monotone inside the layer"
@@ -224,7 +227,7 @@ def noise_gain(sigma_delta: float, a_op: float, half_range: float) -> float | No
     """The layer gain K at which σ_δ moves u = −K δ/a by NOISE_SHARE of the half range
     (None without noise).
 
-    >>> noise_gain(0.2, 2.09, 30.0)
+    >>> round(noise_gain(0.2, 2.09, 30.0), 6)          # 0.05 × 30 × 2.09 / 0.2
     15.675
     """
     if not sigma_delta > 0:
@@ -244,7 +247,7 @@ def default_lambda_s(an) -> tuple[float, str]:
 
     >>> from types import SimpleNamespace as N
     >>> default_lambda_s(N(linearization=N(poles=(-96.5, -33.1 + 9.8j, -33.1 - 9.8j))))[0]
-    3.3100000000000005
+    3.31
     """
     sc = time_scales(an, 0.0, 1.0)
     if sc.tau_dom is not None:
