@@ -21,7 +21,7 @@ well); the table is made with the budget raised to 10^6 so that both paths finis
 
 Then a linear model of ``--linear-states`` (default 150) states: a tank cascade with
 back-mixing (tridiagonal A), fed and measured at the first tank (relative degree 1, 149
-zeros), analysed with MAX_STATES raised to its size (the shipped budget is 20 states).
+zeros), analysed under the shipped budgets (an affine model may have MAX_LINEAR_STATES = 200).
 
 ``--quick`` times the old path only up to n = 8 (at n = 10 it takes minutes). Nothing here
 is asserted by the test suite.
@@ -140,8 +140,8 @@ def main(argv=None) -> int:
               f"{got[:70] + ' ...' if isinstance(got, str) else 'the analysis'}")
 
     n = args.linear_states
-    print(f"\nlinear cascade, {n} states (MAX_STATES raised to {n}):")
-    t_new, got, _ = timed(backmixed_cascade_yaml(n), False, max_states=max(n, budgets.MAX_STATES))
+    print(f"\nlinear cascade, {n} states (shipped budgets):")
+    t_new, got, _ = timed(backmixed_cascade_yaml(n), False)
     if isinstance(got, str):
         print(f"  after: {t_new:.2f} s, {got}")
     else:
