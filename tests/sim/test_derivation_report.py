@@ -264,3 +264,52 @@ def test_html_report_renders_in_headless_chromium(tmp_path):
     for tag in ("mfrac", "msubsup", "mtable"):
         assert f"<{tag}>" in dom.stdout
     assert '<img src="nominal.png"' in dom.stdout
+
+
+SHIPPED = sorted(p.stem for p in MODELS.glob("*.yaml"))
+
+
+def _first_closed_loop(name: str) -> str:
+    model = smcgen.load_model(MODELS / f"{name}.yaml")
+    return next(s for s, sc in model.scenarios.items() if not sc.get("open_loop"))
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_report_of_every_shipped_model_equals_analyze_and_simulate_json(name, tmp_path,
+                                                                        capsys):
+    """``smcgen report`` of every shipped model, with one closed-loop scenario: its law and
+    analysis numbers equal ``smcgen analyze --json`` (and the resolved settings), and its
+    metrics row equals ``smcgen simulate --json`` of the same scenario to the 4 significant
+    digits the table prints (relative 5e-4)."""
+    import json
+
+    from smcgen.cli import main
+    from smcgen.sim.report import METRIC_KEYS
+    scenario = _first_closed_loop(name)
+    out = tmp_path / "rep"
+    assert main(["report", str(MODELS / f"{name}.yaml"), "--out", str(out),
+                 "--scenario", scenario]) == 0
+    text = (out / "report.html").read_text()
+    for anchor in SECTIONS:
+        assert f'<h2 id="{anchor}">' in text, anchor
+    capsys.readouterr()
+    assert main(["analyze", str(MODELS / f"{name}.yaml"), "--json"]) == 0
+    aj = json.loads(capsys.readouterr().out)
+    truth = flatten({k: v for k, v in aj.items() if k not in ("controller", "notes")})
+    truth.update(_truth(name))            # the resolved settings (the report's law table)
+    rows = _rows_html(text)
+    assert rows
+    _check_rows(rows, truth)
+    assert main(["simulate", str(MODELS / f"{name}.yaml"), "--scenario", scenario, "--json",
+                 "--out", str(tmp_path / "sim")]) == 0
+    sim = json.loads(capsys.readouterr().out)["scenarios"][scenario]["controller"]
+    row = re.search(rf"<tr><td>{re.escape(scenario)}</td><td>[^<]*</td>(.*?)</tr>", text)
+    assert row is not None
+    cells = [html.unescape(c) for c in re.findall(r"<td>(.*?)</td>", row.group(1))]
+    for key, cell in zip(METRIC_KEYS, cells):
+        want = sim[key]
+        if want is None:
+            assert cell == "—", (key, cell)
+        else:
+            assert float(cell) == pytest.approx(want, rel=5e-4, abs=1e-12), (key, cell, want)
+    assert int(cells[len(METRIC_KEYS)]) == sim["status_flags"]
