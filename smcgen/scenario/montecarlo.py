@@ -217,6 +217,10 @@ class _Plan:
         self.ts = float(st["sample_time"])
         self.limits = tuple(st["input_limits"])
         self.measured = list(self.ctrl.manifest["measured"])
+        if self.model.transfer is None or len(self.model.transfer) == 1:
+            from smcgen.scenario.run import check_setpoint, scenario_setpoint
+            check_setpoint(self.model, self.name, float(scenario_setpoint(self.sc)[0]),
+                           dict(self.ctrl.manifest.get("constants") or {}))
 
     # -- state-space plants -----------------------------------------------------------
     def _setup_state(self):

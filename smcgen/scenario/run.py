@@ -205,6 +205,23 @@ def runner_covers(model, sc) -> bool:
     return len(tf.den) == len(model.transfer[0][0].den) and len(tf.num) < len(tf.den)
 
 
+def check_setpoint(model, name: str, value: float, constants: dict) -> None:
+    """A scenario setpoint (deviation units) outside the interval the controller accepts
+    (``RLO``..``RHI``: ``setpoint_range`` or the output's region) is an error of the
+    scenario: the controller would keep its old setpoint while the metrics are taken
+    against the new one."""
+    lo, hi = constants.get("RLO"), constants.get("RHI")
+    if lo is None or hi is None or float(lo) - 1e-12 <= value <= float(hi) + 1e-12:
+        return
+    from smcgen.errors import ModelError
+    y_op = float(model.state_space.output_op) if model.state_space is not None else 0.0
+    raise ModelError(f"scenario {name}: the setpoint {y_op + value:g} (step {value:g}) is "
+                     f"outside [{y_op + float(lo):g}, {y_op + float(hi):g}], the interval the "
+                     "controller accepts (setpoint_range, else the output's region); widen "
+                     "setpoint_range or make the step smaller", None,
+                     model.where(f"scenarios.{name}.setpoint"))
+
+
 def run_scenario(model, name: str, out_dir, controller: str = "runner"):
     """Simulate one scenario: returns (SimResult, metrics dict, controller settings).
 
@@ -240,16 +257,20 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
             ctrl = make_reference(law)
             settings = dict(law.settings)
             measured = list(law.measured)
+            constants = dict(law.constants)
         elif controller == "runner":
             ctrl, runner = compile_runner(model, controller_dir(out_dir, model.name,
                                                                 overrides), overrides)
             settings = dict(ctrl.manifest["settings"])
             measured = list(ctrl.manifest["measured"])
+            constants = dict(ctrl.manifest.get("constants") or {})
         else:
             ctrl = compile(model, controller_dir(out_dir, model.name, overrides), overrides)
             settings = dict(ctrl.manifest["settings"])
             measured = list(ctrl.manifest["measured"])
+            constants = dict(ctrl.manifest.get("constants") or {})
     value, at = scenario_setpoint(sc)
+    check_setpoint(model, name, float(value), constants)
     if value != 0.0 and not get_scheme(settings["scheme"]).tracks_setpoint:
         raise SynthesisError(f"scenario {name}: setpoint changes are not supported by "
                              f"{settings['scheme']} (a regulator); remove 'setpoint'")

@@ -70,3 +70,23 @@ def test_output_baseline_in_monte_carlo_on_a_state_measuring_controller(tmp_path
     final = mc.baselines["pi_blt"]["metrics"]["final_abs_error"]
     assert np.all(np.isfinite(final))
     assert np.median(final) < 0.05                  # cm, of a 1 cm step
+
+
+def test_a_scenario_setpoint_the_controller_refuses_is_an_error(tmp_path):
+    """A step to 356 K on cstr_unstable (setpoint_range [345, 355]): the C would keep its old
+    setpoint while the metrics are taken against the new one; simulate and Monte Carlo
+    refuse the scenario instead, naming its line."""
+    from smcgen.errors import ModelError
+    from smcgen.scenario import MonteCarloSpec, run_montecarlo
+    text = (MODELS / "cstr_unstable.yaml").read_text()
+    assert "setpoint: {value: 2.0, at: 1.0}" in text
+    path = tmp_path / "cstr_unstable.yaml"
+    path.write_text(text.replace("setpoint: {value: 2.0, at: 1.0}",
+                                 "setpoint: {value: 6.0, at: 1.0}"))
+    model = load_model(path)
+    with pytest.raises(ModelError, match=r"outside \[345, 355\]") as err:
+        run_scenario(model, "setpoint_step", tmp_path / "b")
+    assert f"{path}:" in str(err.value)
+    with pytest.raises(ModelError, match="outside"):
+        run_montecarlo(model, "setpoint_step", MonteCarloSpec(samples=2), tmp_path / "m",
+                       workers=1)
