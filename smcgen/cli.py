@@ -491,6 +491,7 @@ def main(argv=None) -> int:
 
 def _run(args) -> int:
     """Run the command; map its failures to one line on stderr and an exit status."""
+    from smcgen.scenario.parallel import ClusterError
     try:
         return {"analyze": _analyze, "compile": _compile, "fmu": _fmu, "simulate": _simulate,
                 "regenerate": _regenerate, "identify": _identify,
@@ -502,8 +503,9 @@ def _run(args) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 1
-    except (ModelError, AnalysisError, SynthesisError, _UsageError) as exc:
-        # the model file is invalid, or asks for something the method cannot do
+    except (ModelError, AnalysisError, SynthesisError, _UsageError, ClusterError) as exc:
+        # the model file is invalid, asks for something the method cannot do, or the
+        # cluster named on the command line is not there
         if args.debug:
             traceback.print_exc()
         print(f"smcgen: error: {exc}", file=sys.stderr)

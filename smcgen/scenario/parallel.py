@@ -216,6 +216,10 @@ def connect(scheduler: str):
     except ImportError:
         raise ClusterError("--scheduler needs Dask distributed, which is not installed; "
                            "install it with: pip install 'smcgen[distributed]'") from None
+    import re
+    if not re.fullmatch(r"(?:[a-z]+://)?[^\s/:]+:\d{1,5}", scheduler):
+        raise ClusterError(f"--scheduler {scheduler!r} is not a scheduler address; give "
+                           "HOST:PORT or tcp://HOST:PORT (e.g. tcp://10.0.0.5:8786)")
     try:
         return Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:

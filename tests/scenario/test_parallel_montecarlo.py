@@ -177,3 +177,16 @@ def test_cli_workers_and_scheduler_are_exclusive(capsys):
               "--scheduler", "tcp://127.0.0.1:9"])
     assert e.value.code == 2
     assert "not allowed with" in capsys.readouterr().err
+
+
+def test_a_malformed_scheduler_address_is_a_usage_error_at_once(capsys):
+    """``--scheduler x`` is refused before any connection attempt (no 5 s wait, no
+    traceback from a half-built client), by montecarlo and tune alike, exit 2."""
+    from smcgen.cli import main
+    for argv in (["montecarlo", str(MODELS / "ch3_cstr.yaml"), "--samples", "2",
+                  "--scheduler", "x"],
+                 ["tune", str(MODELS / "ch3_cstr.yaml"), "--samples", "2", "--max-evals", "1",
+                  "--scheduler", "x"]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert "not a scheduler address" in err and err.count("\n") == 1
