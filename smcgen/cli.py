@@ -430,10 +430,16 @@ def _compile(args) -> int:
 def _fmu(args) -> int:
     from pathlib import Path
 
-    from smcgen.pipeline import export_fmu, model_name
-    name = model_name(Path(args.model)) or "model"
-    out = _folder(args.out, Path("build") / name)
-    print(f"wrote {export_fmu(args.model, out)}")
+    from smcgen.codegen.fmi import seconds_per_time_unit
+    from smcgen.pipeline import export_fmu, load_model
+    model = load_model(args.model)
+    out = _folder(args.out, Path("build") / model.name)
+    print(f"wrote {export_fmu(model, out)}")
+    if seconds_per_time_unit(model.time_unit) is None:
+        print(f"smcgen: warning: time_unit '{model.time_unit}' is not a unit of time smcgen "
+              "knows (s, min, h, d, ...): the FMU's time and step are in that unit, not in "
+              "seconds; an importer that assumes seconds runs it at another rate",
+              file=sys.stderr)
     return 0
 
 

@@ -39,9 +39,10 @@ __all__ = ["FmuInterface", "emit_fmu_files", "seconds_per_time_unit", "fmu_guid"
            "variable_names", "duplicate_name"]
 
 #: time_unit spellings with their length in seconds (FMI time is conventionally seconds)
-_SECONDS = {"s": 1.0, "sec": 1.0, "second": 1.0, "seconds": 1.0,
-            "min": 60.0, "minute": 60.0, "minutes": 60.0,
-            "h": 3600.0, "hr": 3600.0, "hour": 3600.0, "hours": 3600.0,
+_SECONDS = {"ms": 1e-3, "msec": 1e-3, "millisecond": 1e-3, "milliseconds": 1e-3,
+            "s": 1.0, "sec": 1.0, "secs": 1.0, "second": 1.0, "seconds": 1.0,
+            "min": 60.0, "mins": 60.0, "minute": 60.0, "minutes": 60.0,
+            "h": 3600.0, "hr": 3600.0, "hrs": 3600.0, "hour": 3600.0, "hours": 3600.0,
             "d": 86400.0, "day": 86400.0, "days": 86400.0}
 
 

@@ -58,6 +58,8 @@ def build_fmu(gen: GeneratedCode, fmu_files: dict, out_dir, compiler: str | None
     """
     name = gen.name
     out = Path(out_dir).resolve()
+    if out.exists() and not out.is_dir():
+        raise BuildError(f"the FMU's output folder {out} is a file; give a folder")
     out.mkdir(parents=True, exist_ok=True)
     target = out / f"{name}.fmu"
     if target.parent != out:

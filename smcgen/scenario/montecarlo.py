@@ -136,9 +136,24 @@ def default_scenario(model) -> str:
 
 
 def _design_delta(model) -> float:
-    d = (model.controller or {}).get("delta")
-    if d is None:
+    """The controller's Δ (2.31): as given, else for a SISO transfer function its scheme's
+    default (0.25 of ``sopdt_smc``/``fopdt_smc``, whose Δ bounds K, τ and θ); 0 otherwise
+    (a transfer matrix's Δ1, Δ2 bound K and τ only: its spreads are asked for)."""
+    ctrl = model.controller or {}
+    d = ctrl.get("delta")
+    if d is None and (model.transfer is None or len(model.transfer) != 1):
         return 0.0
+    if d is None:
+        from dataclasses import fields
+
+        from smcgen.schemes import get_scheme
+        try:
+            cls = get_scheme(ctrl.get("scheme")).settings_class()
+        except (KeyError, ValueError, TypeError, AttributeError):
+            return 0.0
+        d = next((f.default for f in fields(cls) if f.name == "delta"), None)
+        if d is None or not isinstance(d, (int, float, list, tuple)):
+            return 0.0
     return float(max(d)) if isinstance(d, (list, tuple)) else float(d)
 
 

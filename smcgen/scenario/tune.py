@@ -32,9 +32,11 @@ first seconds on 98 % of the draws, harmlessly, so it forbade every improvement.
 Selection: the search's successive improvements (its best feasible candidate each time it
 improved, the last ``VALIDATED``) are scored again on ``VALIDATION_FACTOR`` ×
 ``spec.samples`` *validation* draws (seed + 1) against the untuned design there, and the
-best one feasible there (and, if it loses any plant there, with a one-sided 95 % bound of
-won − lost plants ≥ 0) is the result; none: the untuned design (the file is written
-unchanged). On tanks_rd3 the best candidate on the tuning draws kept every one of them and
+best one feasible there that loses none of the plants the untuned design settles there is
+the result; none: the untuned design (the file is written unchanged). (A net-win rule — a
+one-sided 95 % bound of won − lost ≥ 0 — let through a tanks_rd3 design that lost 2 of 400
+new plants: the engineer's constraint is per plant, not on the fraction alone.) On
+tanks_rd3 the best candidate on the tuning draws kept every one of them and
 lost 2 % of new plants (a stiffer loop saturates the pump and a level overshoots its region),
 and with validation on as many draws as the tuning, one plant in 400; a train/validation
 split, with more validation draws than tuning ones for losses that rare, is the remedy.
@@ -477,8 +479,9 @@ def tune(model, scenario: str | None = None, spec: TuneSpec | None = None, out_d
         o = _outcome(res, cap)
         _paired(o, val_base, res)
         f, ok = _score(o, val_ref)
-        # a candidate that loses validation plants must win clearly more than it loses
-        ok = ok and (o["lost_settled"] == 0 or o["settled_gain_lower"] >= 0)
+        # a candidate may not lose a validation plant the untuned design settles: a net win
+        # (more won than lost, even at 95 %) still lost 2 of 400 new plants on tanks_rd3
+        ok = ok and o["lost_settled"] == 0
         h["validation"] = {"objective": f, "feasible": ok, **o}
         if ok and f < val_best:
             chosen, chosen_val, val_best = h, o, f

@@ -364,3 +364,19 @@ def test_cli_writes_the_fmu_and_refuses_a_model_without_controller(tmp_path, cap
     assert main(["fmu", str(bare), "-o", str(tmp_path / "b")]) == 2
     assert "controller" in capsys.readouterr().err
     assert not (tmp_path / "b" / "bare.fmu").exists()
+
+
+@pytest.mark.parametrize("unit,step", [("mins", 6.0), ("Hours", 360.0), ("ms", 1e-4),
+                                       ("batch", 0.1)])
+def test_time_units_in_seconds_or_warned(tmp_path, capsys, unit, step):
+    """ex2_1 samples every 0.1 time units: the FMI step is 0.1 × the unit in seconds, or
+    0.1 in the model's own unit with a warning when smcgen does not know the unit."""
+    from smcgen.cli import main
+    path = tmp_path / "ex2_1_fopdt.yaml"
+    path.write_text((MODELS / "ex2_1_fopdt.yaml").read_text()
+                    .replace("time_unit: min", f"time_unit: {unit}", 1))
+    assert main(["fmu", str(path), "-o", str(tmp_path / "o")]) == 0
+    err = capsys.readouterr().err
+    md = read_model_description(str(tmp_path / "o" / "ex2_1_fopdt.fmu"))
+    assert float(md.defaultExperiment.stepSize) == pytest.approx(step, rel=1e-12)
+    assert ("not a unit of time" in err) == (unit == "batch")

@@ -241,3 +241,19 @@ def test_compare_without_a_compare_list_is_an_error(tmp_path, capsys):
                "--no-progress", "--out", str(tmp_path / "x")])
     assert rc == 2 and "no 'compare:' list" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+def test_a_transfer_function_without_delta_spreads_by_the_default_delta(tmp_path):
+    """docs/model-format.md §9: a transfer function's default spreads are the controller's Δ;
+    with ``delta`` left to its default (0.25) the draws equal those with ``delta: 0.25``
+    written out (regression: the default was read as 0 and the run refused)."""
+    text = (MODELS / "ex2_1_fopdt.yaml").read_text()
+    line = next(ln for ln in text.splitlines() if ln.startswith("  delta: 0.25"))
+    path = tmp_path / "ex2_1_fopdt.yaml"
+    path.write_text(text.replace(line + "\n", ""))
+    implicit = run_montecarlo(load_model(path), "nominal", MonteCarloSpec(samples=4, seed=5),
+                              tmp_path / "a")
+    explicit = run_montecarlo(load_model(MODELS / "ex2_1_fopdt.yaml"), "nominal",
+                              MonteCarloSpec(samples=4, seed=5), tmp_path / "b")
+    assert implicit.spread == explicit.spread == 0.25
+    assert np.array_equal(implicit.draws, explicit.draws)
