@@ -461,7 +461,8 @@ def _simulate(args) -> int:
                        input_name=ss.input if ss is not None else "u",
                        input_op=ss.operating_point[ss.input] if ss is not None else 0.0,
                        results=results, scenarios=model.scenarios,
-                       states=list(ss.states) if ss is not None else None)
+                       states=list(ss.states) if ss is not None else None,
+                       units=dict(model.units) or None)
     if args.json:
         sys.stdout.write(json.dumps(rep["json"], indent=2, allow_nan=False) + "\n")
         return 0

@@ -111,7 +111,8 @@ def _variables(gen: GeneratedCode, iface: FmuInterface) -> tuple[list, dict]:
             attrs["min"], attrs["max"] = u_op + float(lo), u_op + float(hi)
         out.append((name, ny + j, "output",
                     {"causality": "output", "variability": "discrete", "initial": "exact",
-                     "description": f"command {name}{_in(unit_u)}, absolute, held "
+                     "description": f"command {name}{_in(unit_u)}, "
+                                    + ("deviation units" if tf else "absolute") + ", held "
                                     "between steps"},
                     attrs))
     setpoints: list[tuple[str, float, tuple[float, float] | None]]
@@ -123,7 +124,8 @@ def _variables(gen: GeneratedCode, iface: FmuInterface) -> tuple[list, dict]:
         if "RLO" in const and "RHI" in const:
             bounds = (iface.output_op + float(const["RLO"]), iface.output_op + float(const["RHI"]))
         setpoints = [("setpoint", iface.output_op, bounds)]
-        sp_doc = f"setpoint of the output {iface.output}{_in(iface.output_unit)}, absolute"
+        sp_doc = (f"setpoint of the output {iface.output}{_in(iface.output_unit)}, "
+                  + ("deviation units" if tf else "absolute"))
     for i, (name, start, bounds) in enumerate(setpoints):
         attrs = {"start": start, "unit": iface.output_unit if not multi else None}
         if bounds is not None:

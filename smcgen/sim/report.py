@@ -169,7 +169,7 @@ def figure_pngs(results: dict, scenarios, *, title: str, time_unit: str, output:
 
 
 def write_report(out_dir, *, title: str, time_unit: str, output: str, input_name: str,
-                 input_op: float, results: dict, scenarios, states=None) -> dict:
+                 input_op: float, results: dict, scenarios, states=None, units=None) -> dict:
     """Write metrics and plots; returns ``{"json": obj, "files": [paths]}``.
 
     The folder is created if missing; the files replace earlier ones of the same name
@@ -182,6 +182,6 @@ def write_report(out_dir, *, title: str, time_unit: str, output: str, input_name
     st.add(out / "metrics.md", metrics_markdown(title, results, scenarios))
     for fname, data in figure_pngs(results, scenarios, title=title, time_unit=time_unit,
                                    output=output, input_name=input_name, input_op=input_op,
-                                   states=states).items():
+                                   states=states, units=units).items():
         st.add(out / fname, data)
     return {"json": obj, "files": st.commit()}

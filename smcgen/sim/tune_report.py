@@ -56,7 +56,8 @@ def tune_markdown(res, tuned_file=None) -> str:
              f"{percent(res.constraints['settled_fraction_min'])} %, median TV(u) ≤ "
              f"{_g(res.constraints['tv_u_median_max'])}. The result is the best of the search's "
              f"last improvements ({res.validation['candidates']} re-scored) on "
-             f"{j['samples']} validation draws (seed {res.validation['seed']}), checked on "
+             f"{res.validation['before']['samples']} validation draws "
+             f"(seed {res.validation['seed']}), checked on "
              f"{j['samples']} draws neither step saw (seed {j['check_seed']}).", ""]
     if tuned_file is not None:
         lines += [f"Tuned model: `{tuned_file}`" + ("" if res.overrides else
