@@ -146,9 +146,12 @@ def _folder(given, default):
     """The output folder of a command; an existing file there is a usage error (exit 2)."""
     from pathlib import Path
     out = Path(given) if given else Path(default)
-    if out.exists() and not out.is_dir():
-        raise _UsageError(f"the output folder {out} is a file; give a folder (created if "
-                          "missing)")
+    for p in (out, *out.parents):          # the folder, or the first of its parents there
+        if p.exists():
+            if not p.is_dir():
+                raise _UsageError(f"the output folder {out}: {p} is a file; give a folder "
+                                  "(created if missing)")
+            break
     return out
 
 

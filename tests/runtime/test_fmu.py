@@ -380,3 +380,12 @@ def test_time_units_in_seconds_or_warned(tmp_path, capsys, unit, step):
     md = read_model_description(str(tmp_path / "o" / "ex2_1_fopdt.fmu"))
     assert float(md.defaultExperiment.stepSize) == pytest.approx(step, rel=1e-12)
     assert ("not a unit of time" in err) == (unit == "batch")
+
+
+def test_an_output_folder_under_a_file_is_a_usage_error(tmp_path, capsys):
+    from smcgen.cli import main
+    blocker = tmp_path / "afile"
+    blocker.write_text("x")
+    assert main(["fmu", str(MODELS / "ex2_1_fopdt.yaml"), "-o",
+                 str(blocker / "sub" / "deeper")]) == 2
+    assert "is a file" in capsys.readouterr().err
