@@ -68,6 +68,7 @@ nav:
       - Tuning: tuning.md
       - Embedding (C contract): c-contract.md
       - FMU export: fmu.md
+      - Monte Carlo (workers, Dask): montecarlo.md
       - JSON outputs: json-outputs.md
       - Derivation report: report.md
       - Security: security.md
