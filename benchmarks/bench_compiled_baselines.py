@@ -59,8 +59,9 @@ def median_time(fn, reps):
     return statistics.median(times), out
 
 
-def scenario_runs(model_name, scenario, out_dir):
-    """(controller run, {label: (python run, compiled run)}) as zero-argument callables."""
+def scenario_runs(model_name, scenario, out_dir, max_steps=None):
+    """(controller run, {label: (python run, compiled run)}) as zero-argument callables;
+    ``max_steps`` caps the horizon in samples (tests/sim/test_compiled_baselines.py)."""
     model = load_model(ROOT / "models" / f"{model_name}.yaml")
     sc = model.scenarios[scenario]
     overrides = sc.get("controller") or None
@@ -68,6 +69,8 @@ def scenario_runs(model_name, scenario, out_dir):
                                   overrides)
     st = ctrl.manifest["settings"]
     ts, limits, horizon = float(st["sample_time"]), tuple(st["input_limits"]), float(sc["horizon"])
+    if max_steps is not None:
+        horizon = min(horizon, max_steps * ts)
     law = synthesize(model, overrides)
     folder = ctrl.directory / "baselines"
     runs = {}

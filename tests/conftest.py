@@ -42,3 +42,17 @@ def design_of(name: str):
 @pytest.fixture(scope="session")
 def analyses():
     return analysis_of
+
+
+def same_roots(a, b, rtol=1e-6, atol=1e-9) -> bool:
+    """Equal multisets of complex roots: each root of ``a`` matched to its nearest unused
+    root of ``b`` within ``atol + rtol |z|`` (sorting is unstable under roundoff)."""
+    a, b = [complex(z) for z in a], [complex(z) for z in b]
+    if len(a) != len(b):
+        return False
+    for z in a:
+        k = min(range(len(b)), key=lambda i: abs(b[i] - z))
+        if abs(b[k] - z) > atol + rtol * abs(z):
+            return False
+        b.pop(k)
+    return True

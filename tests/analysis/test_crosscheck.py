@@ -8,13 +8,14 @@
 """
 from __future__ import annotations
 
+import functools
 import random
 
 import control
 import numpy as np
 import pytest
 import sympy as sp
-from conftest import NONLINEAR, analysis_of
+from conftest import NONLINEAR, analysis_of, same_roots
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
@@ -95,17 +96,7 @@ def test_zero_dynamics_eigenvalues_equal_linear_zeros(name):
     assert _same_roots(an.normal_form.zd_eigenvalues, an.linearization.zeros, rtol=1e-8)
 
 
-def _same_roots(a, b, rtol=1e-6, atol=1e-8) -> bool:
-    """Equal multisets of complex roots (nearest matching; sorting is unstable under roundoff)."""
-    a, b = list(a), list(b)
-    if len(a) != len(b):
-        return False
-    for z in a:
-        k = min(range(len(b)), key=lambda i: abs(b[i] - z))
-        if abs(b[k] - z) > atol + rtol * abs(z):
-            return False
-        b.pop(k)
-    return True
+_same_roots = functools.partial(same_roots, atol=1e-8)   # tests/conftest.py
 
 
 def _linear_model_text(A, B, C) -> str:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import random
+import sys
 
 import pytest
 import sympy as sp
@@ -21,6 +22,9 @@ from smcgen.analysis.derivative import Differentiator, Substitution, sympy_refer
 from smcgen.analysis.lie import lie_derivative, relative_degree
 from smcgen.errors import SmcgenError
 from smcgen.model import load_model, load_model_text
+
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from bench_analysis_scaling import cstr_chain_yaml  # noqa: E402  (the benchmark's chain)
 
 CORPUS = sorted((ROOT / "tests" / "corpus" / "fuzz").glob("*.yaml"))
 FILES = sorted(MODELS.glob("*.yaml")) + CORPUS + [ROOT / "tests" / "models" / "guard_test.yaml"]
@@ -122,19 +126,6 @@ def test_reference_switch_uses_sympy():
     with sympy_reference():
         assert Differentiator().reference
     assert not Differentiator().reference
-
-
-def cstr_chain_yaml(n: int, D: float = 0.5, k: float = 0.2, c_in: float = 2.0) -> str:
-    """benchmarks/bench_analysis_scaling.py's chain: n CSTRs, y = c_n."""
-    ops, prev = [], c_in
-    for _ in range(n):
-        prev = (-D + math.sqrt(D * D + 4 * k * D * prev)) / (2 * k)
-        ops.append(prev)
-    states = "".join(f"  c{i + 1}: {c!r}\n" for i, c in enumerate(ops))
-    dyn = "  c1: D*(c_in - c1) - k*c1**2\n" + "".join(
-        f"  c{i + 1}: D*(c{i} - c{i + 1}) - k*c{i + 1}**2\n" for i in range(1, n))
-    return (f"smcgen: 1\nname: cstr_chain_{n}\nparameters:\n  D: {D}\n  k: {k}\n"
-            f"states:\n{states}input:\n  c_in: {c_in}\noutput: c{n}\ndynamics:\n{dyn}")
 
 
 def test_cstr_chain_of_ten_has_relative_degree_ten(monkeypatch):

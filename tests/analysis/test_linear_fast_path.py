@@ -8,9 +8,13 @@ fast path, against python-control and against the exact 40-digit path of smaller
 """
 from __future__ import annotations
 
+import functools
+import sys
+
 import control
 import numpy as np
 import pytest
+from conftest import ROOT, same_roots
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
@@ -18,17 +22,10 @@ import smcgen
 from smcgen import budgets
 from smcgen.analysis import lti
 
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from bench_analysis_scaling import backmixed_cascade_yaml  # noqa: E402
 
-def _same_roots(a, b, rtol=1e-6, atol=1e-7) -> bool:
-    a, b = list(a), list(b)
-    if len(a) != len(b):
-        return False
-    for z in a:
-        k = min(range(len(b)), key=lambda i: abs(b[i] - z))
-        if abs(b[k] - z) > atol + rtol * abs(z):
-            return False
-        b.pop(k)
-    return True
+_same_roots = functools.partial(same_roots, atol=1e-7)   # tests/conftest.py
 
 
 def _random_system(rng, n, sparse_c=False):
@@ -136,16 +133,13 @@ def test_fast_path_agrees_with_the_exact_path(seed, monkeypatch):
 
 
 def test_a_150_state_linear_model_is_analysed_within_the_default_budgets():
-    """150 tanks with back-mixing (tridiagonal A), fed and measured at tank 1: the analysis
-    runs under the shipped budgets (MAX_LINEAR_STATES) and its poles and DC gain equal the
-    ones computed here from the matrices written out independently."""
+    """150 tanks with back-mixing (tridiagonal A), fed and measured at tank 1 (the
+    benchmark's model file): the analysis runs under the shipped budgets (MAX_LINEAR_STATES)
+    and its poles and DC gain equal the ones computed here from the matrices written out
+    independently of the file."""
     n, D, R, k = 150, 1.0, 0.5, 0.2
-    states = "".join(f"  x{i}: 0.0\n" for i in range(1, n + 1))
-    dyn, A = [], np.zeros((n, n))
+    A = np.zeros((n, n))
     for i in range(1, n + 1):
-        inflow = "u" if i == 1 else f"x{i - 1}"
-        back = f" + R*(x{i + 1} - x{i})" if i < n else ""
-        dyn.append(f"  x{i}: D*({inflow} - x{i}){back} - k*x{i}\n")
         A[i - 1, i - 1] = -D - k - (R if i < n else 0.0)
         if i > 1:
             A[i - 1, i - 2] = D
@@ -155,9 +149,7 @@ def test_a_150_state_linear_model_is_analysed_within_the_default_budgets():
     B[0] = D
     C = np.zeros(n)
     C[0] = 1.0
-    an = smcgen.analyze(smcgen.load_model_text(
-        f"smcgen: 1\nname: cascade\nparameters: {{D: {D}, R: {R}, k: {k}}}\nstates:\n{states}"
-        f"input:\n  u: 0.0\noutput: x1\ndynamics:\n{''.join(dyn)}"))
+    an = smcgen.analyze(smcgen.load_model_text(backmixed_cascade_yaml(n, D, R, k)))
     assert an.relative_degree == 1 and len(an.linearization.zeros) == n - 1
     assert _same_roots(an.linearization.poles, np.linalg.eigvals(A), rtol=1e-8, atol=1e-10)
     dc = -C @ np.linalg.solve(A, B)

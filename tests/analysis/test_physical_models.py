@@ -23,7 +23,7 @@ import math
 import numpy as np
 import pytest
 import yaml
-from conftest import MODELS, analysis_of
+from conftest import MODELS, analysis_of, same_roots
 from scipy.optimize import fsolve
 from scipy.signal import ss2tf
 
@@ -114,16 +114,6 @@ def relative_degree(A, B, C):
     return next(k + 1 for k, v in enumerate(markov) if abs(v) > 1e-9 * scale)
 
 
-def same_roots(a, b, rtol=1e-6, atol=1e-9) -> bool:
-    a, b = [complex(z) for z in a], [complex(z) for z in b]
-    if len(a) != len(b):
-        return False
-    for z in a:
-        k = min(range(len(b)), key=lambda i: abs(b[i] - z))
-        if abs(b[k] - z) > atol + rtol * abs(z):
-            return False
-        b.pop(k)
-    return True
 
 
 def analyze_json(name, capsys) -> dict:

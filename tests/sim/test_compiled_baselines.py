@@ -14,32 +14,28 @@ the Python step to 1e-12 on the same measurements.
 from __future__ import annotations
 
 import ctypes
+import sys
 
 import numpy as np
 import pytest
 import yaml
-from conftest import MODELS
+from conftest import MODELS, ROOT
 
 from smcgen.pipeline import load_model, synthesize
 from smcgen.scenario.plant import (
-    measurement_for,
     plant_for_scenario,
     plant_model,
-    scenario_parameters,
 )
 from smcgen.scenario.run import (
     compile_runner,
     controller_dir,
-    fastest_rate,
-    matrix_plant,
-    matrix_setpoint,
     runner_covers,
-    scenario_setpoint,
 )
-from smcgen.sim.closed_loop import run_closed_loop
 from smcgen.sim.compiled_baselines import compile_baselines
-from smcgen.sim.tf_matrix import run_matrix_loop
 from smcgen.synthesis.baselines import make_baselines, make_matrix_baseline
+
+sys.path.insert(0, str(ROOT / "benchmarks"))
+import bench_compiled_baselines as bench  # noqa: E402
 
 TOL = 1e-9
 #: (model, baseline): closed-loop tolerance where the law amplifies plant rounding (above)
@@ -67,51 +63,10 @@ def _close(ref, got, what, tol=TOL):
 
 
 def _pair(model, name, tmp_path):
-    """{label: (python SimResult, compiled SimResult)} of the scenario's baselines."""
-    sc = dict(model.scenarios[name])
-    overrides = sc.get("controller") or None
-    ctrl, runner = compile_runner(model, controller_dir(tmp_path, model.name, overrides),
-                                  overrides)
-    st = ctrl.manifest["settings"]
-    ts, limits = float(st["sample_time"]), tuple(st["input_limits"])
-    horizon = min(float(sc["horizon"]), MAX_STEPS * ts)
-    law = synthesize(model, overrides)
-    folder = ctrl.directory / "baselines"
-    out = {}
-    if model.transfer is not None and len(model.transfer) > 1:
-        plant = matrix_plant(model, sc)
-        spv, at = matrix_setpoint(sc, len(plant.elements))
-        made = {nm: make_matrix_baseline(nm, model, ts, limits) for nm in sc["compare"]}
-        runners = compile_baselines(made, law, None, folder)
-        for label, base in made.items():
-            base.reset()
-            py = run_matrix_loop(plant, base, ts, horizon, setpoint=spv, setpoint_at=at,
-                                 u_limits=limits, measurement=sc.get("measurement"))
-            c = runners.get(label).run(plant, ts, horizon, setpoint=spv, setpoint_at=at,
-                                       u_limits=limits, measurement=sc.get("measurement"))
-            out[label] = (py, c)
-        return out
-    measured = list(ctrl.manifest["measured"])
-    pm = plant_model(model)
-    p, shift = scenario_parameters(model, pm, sc)
-    plant = plant_for_scenario(model, sc, measured)
-    meas = measurement_for(model, sc.get("measurement"), measured)
-    value, at = scenario_setpoint(sc)
-    rate = fastest_rate(model)
-    made = {}
-    for nm in sc["compare"]:
-        made.update(make_baselines(nm, model, ts, limits, plant.output_op, plant.input_op))
-    runners = compile_baselines(made, law, pm, folder)
-    for label, base in made.items():
-        base.reset()
-        py = run_closed_loop(plant, base, ts, horizon, measurement=meas, fastest_rate=rate,
-                             u_limits=limits, setpoint=value, setpoint_at=at)
-        c = runners.get(label).run(x0=plant.x0, p=p, shift=shift, ts=ts, horizon=horizon,
-                                   delay=plant.delay, disturbances=plant.disturbances,
-                                   measurement=meas, fastest_rate=rate, u_limits=limits,
-                                   setpoint=value, setpoint_at=at)
-        out[label] = (py, c)
-    return out
+    """{label: (python SimResult, compiled SimResult)} of the scenario's baselines, from the
+    benchmark's pairs of runs (the same set-up, timed there)."""
+    _, runs = bench.scenario_runs(model.name, name, tmp_path, max_steps=MAX_STEPS)
+    return {label: (py(), c()) for label, (py, c) in runs.items()}
 
 
 @pytest.mark.parametrize("model_name,scenario", _compare_scenarios())
