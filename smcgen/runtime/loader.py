@@ -23,11 +23,32 @@ from smcgen.errors import SmcgenError
 from smcgen.runtime.build import BuiltLibrary
 from smcgen.schemes import REGISTRY, SchemeName, Status
 
-__all__ = ["CompiledController", "StaleLibraryError", "load"]
+__all__ = ["CompiledController", "StaleLibraryError", "load", "load_shared"]
 
 # dlopen() returns an already-loaded object for a path it has seen, so a rebuilt
-# libNAME.so at the same path is loaded from a copy named after its content hash.
+# library at the same path is loaded from a copy named after its content hash.
 _LOADED: dict[str, str] = {}
+
+
+def load_shared(path, content: str | None = None) -> ctypes.CDLL:
+    """The shared library at ``path`` loaded with ctypes (``content``: its SHA-256, read
+    when not given). A library rebuilt at a path this process has already loaded comes
+    from a copy named after its content, ``.STEM.HASH16.so`` beside it: dlopen() returns
+    the object it has for a path it has seen, which would be the old library. Used for the
+    controller (:class:`CompiledController`) and the scenario runner
+    (:mod:`smcgen.sim.compiled_runner`); OSError when it cannot be read or loaded."""
+    path = Path(path)
+    if content is None:
+        content = hashlib.sha256(path.read_bytes()).hexdigest()
+    target = str(path)
+    if _LOADED.get(target, content) != content:
+        copy = path.parent / f".{path.stem}.{content[:16]}{path.suffix}"
+        if not copy.exists():
+            shutil.copyfile(path, copy)
+        target = str(copy)
+    lib = ctypes.CDLL(target)
+    _LOADED.setdefault(str(path), content)
+    return lib
 
 
 class StaleLibraryError(SmcgenError):
@@ -106,16 +127,10 @@ class CompiledController:
             raise StaleLibraryError(f"{path} has SHA-256 {content[:16]}... but its manifest "
                                     f"records {str(expected)[:16]}...: the library was "
                                     "modified or replaced after it was built; recompile")
-        if _LOADED.get(path, content) != content:
-            copy = built.directory / f".lib{self.name}.{content[:16]}.so"
-            if not copy.exists():
-                shutil.copyfile(path, copy)
-            path = str(copy)
         try:
-            lib = ctypes.CDLL(path)
+            lib = load_shared(path, content)
         except OSError as exc:
             raise StaleLibraryError(f"cannot load {path}: {exc}") from None
-        _LOADED.setdefault(str(built.library), content)
         n = self.name
         try:
             self._init = getattr(lib, f"{n}_init")

@@ -12,35 +12,13 @@ import math
 
 import numpy as np
 
+from smcgen.runtime.loader import load_shared
 from smcgen.sim.closed_loop import PLANT_STEP_BOUND, SimResult, measurement_perturbation
 
 __all__ = ["CompiledRunner", "CompiledMatrixRunner"]
 
 _D = ctypes.POINTER(ctypes.c_double)
 _I = ctypes.POINTER(ctypes.c_int)
-
-
-#: path -> SHA-256 of the library first loaded from it in this process
-_LOADED: dict = {}
-
-
-def _load(path) -> ctypes.CDLL:
-    """``path`` loaded with ctypes; a library rebuilt at a path this process has already
-    loaded comes from a copy named after its content, because dlopen() returns the object
-    it has for a path it has seen — the old runner, with the old controller compiled in
-    (the same scheme as :mod:`smcgen.runtime.loader`)."""
-    import hashlib
-    import shutil
-    from pathlib import Path
-    path = Path(path)
-    content = hashlib.sha256(path.read_bytes()).hexdigest()
-    target = str(path)
-    if _LOADED.setdefault(target, content) != content:
-        copy = path.parent / f".{path.stem}.{content[:16]}{path.suffix}"
-        if not copy.exists():
-            shutil.copyfile(path, copy)
-        target = str(copy)
-    return ctypes.CDLL(target)
 
 
 def _ptr(a, kind=_D):
@@ -51,7 +29,7 @@ class CompiledRunner:
     """``libNAME_sim.so`` loaded; :meth:`run` simulates one scenario."""
 
     def __init__(self, path, name: str, ny: int):
-        self._lib = _load(path)
+        self._lib = load_shared(path)
         fn = getattr(self._lib, f"{name}_simulate")
         fn.restype = ctypes.c_int
         fn.argtypes = [ctypes.c_long, ctypes.c_double, ctypes.c_double, ctypes.c_double,
@@ -98,7 +76,7 @@ class CompiledMatrixRunner:
     :func:`smcgen.sim.tf_matrix.run_matrix_loop` in one C call."""
 
     def __init__(self, path, name: str, n: int):
-        self._lib = _load(path)
+        self._lib = load_shared(path)
         fn = getattr(self._lib, f"{name}_simulate_matrix")
         fn.restype = ctypes.c_int
         fn.argtypes = [ctypes.c_long, ctypes.c_double, _D, _D, ctypes.c_double,
