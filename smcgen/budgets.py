@@ -63,7 +63,14 @@ MAX_LINEAR_STATES
 MAX_DERIVED_NODES
     Largest derived expression: a Lie derivative L_f^k h, L_g L_f^k h, Ψ_j.
     Repeated differentiation multiplies the size; every later step (testing
-    for zero, generating C) is linear in it.
+    for zero, generating C) is linear in it. A Lie derivative kept as an expression
+    graph (decision 92) is refused beyond this many graph operations.
+SYMPY_CHAIN_NODES
+    Size of L_f^k h (tree nodes) from which the analysis continues the Lie chain
+    as a CasADi expression graph (smcgen.analysis.graph) instead of a SymPy tree:
+    the graph grows polynomially with the order where the tree grows
+    geometrically. The synthesis still gets the SymPy form (within
+    MAX_DERIVED_NODES). No shipped model comes near it.
 MAX_EXPANDED_TERMS
     Largest number of terms that ``sympy.expand`` may produce, estimated
     before expanding from the tree (a product multiplies the terms of its
@@ -114,6 +121,7 @@ __all__ = [
     "MAX_STATES",
     "MAX_LINEAR_STATES",
     "MAX_DERIVED_NODES",
+    "SYMPY_CHAIN_NODES",
     "MAX_EXPANDED_TERMS",
     "MAX_SIMPLIFY_NODES",
     "MAX_UNCERTAIN_CORNERS",
@@ -140,6 +148,7 @@ MAX_DEGREE = 1000
 MAX_STATES = 20
 MAX_LINEAR_STATES = 200
 MAX_DERIVED_NODES = 100_000
+SYMPY_CHAIN_NODES = 500
 MAX_EXPANDED_TERMS = 20_000
 MAX_SIMPLIFY_NODES = 600
 MAX_UNCERTAIN_CORNERS = 1024

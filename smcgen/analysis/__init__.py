@@ -9,8 +9,11 @@ the refined steady state. For transfer functions and matrices: low-order paramet
 equivalent delay, RGA, pairing and decouplers (ch. 2).
 
 Every derivative is SymPy's, made once per distinct sub-expression
-(:mod:`smcgen.analysis.derivative`); an affine process of :data:`lti.MIN_STATES` states or
-more is linearized, and its zeros and steady state found, in doubles
+(:mod:`smcgen.analysis.derivative`), until the chain L_f^k h is over
+:data:`~smcgen.budgets.SYMPY_CHAIN_NODES` tree nodes: from there it is a CasADi
+expression graph (:mod:`smcgen.analysis.graph`, decision 92). An affine process of
+:data:`lti.MIN_STATES` states or more is linearized, and its zeros and steady state found,
+in doubles
 (:mod:`smcgen.analysis.lti`; docs/architecture-decisions.md, decision 89).
 
 The analysis is about the process only: what depends on the controller settings — the
@@ -30,6 +33,7 @@ from smcgen.analysis import lti
 from smcgen.analysis.bounds import b_min as compute_b_min
 from smcgen.analysis.bounds import certified_requested
 from smcgen.analysis.derivative import Differentiator
+from smcgen.analysis.graph import GraphExpr, LieGraph
 from smcgen.analysis.lie import first_nonvanishing, relative_degree
 from smcgen.analysis.linear import (
     adjugate_numerator,
@@ -153,13 +157,17 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
                              f"{budgets.MAX_STATES} (smcgen.budgets.MAX_STATES) for the "
                              "symbolic analysis of a nonlinear model (an affine one may have "
                              f"up to {budgets.MAX_LINEAR_STATES}); reduce the model")
-    rd = relative_degree(h, f, g, x, boxes, at_op, diff)
+    # past SYMPY_CHAIN_NODES the chain L_f^k h continues as an expression graph (graph.py)
+    graph = (None if diff.reference         # the SymPy-only path, for timing (benchmarks/)
+             else LieGraph(h, {"f": f, "g": g, "Δf": df, "Δg": dg}, x))
+    rd = relative_degree(h, f, g, x, boxes, at_op, diff, graph)
     if rd.vanishing_at_op:
         notes.append(f"L_g L_f^{rd.rho - 1} h is not identically zero but vanishes at the "
                      "operating point: the relative degree is not defined there")
-    kappa = (first_nonvanishing(rd.lf, df, x, boxes, f, "Δf", diff) if ss.uncertainty_given
-             else None)
-    w = first_nonvanishing(rd.lf, dg, x, boxes, f, "Δg", diff) if ss.uncertainty_given else None
+    kappa = (first_nonvanishing(rd.lf, df, x, boxes, f, "Δf", diff, graph)
+             if ss.uncertainty_given else None)
+    w = (first_nonvanishing(rd.lf, dg, x, boxes, f, "Δg", diff, graph)
+         if ss.uncertainty_given else None)
     matching = ("generalized" if (kappa is None or kappa >= rd.rho)
                 and (w is None or w >= rd.rho) else "unmatched")
 
@@ -196,7 +204,7 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
     else:
         try:
             nf = normal_form(rd.lf, rd.rho, f, g, df, dg, x, ss.eta, at_op, boxes,
-                             fallback=mp, diff=diff)
+                             fallback=mp, diff=diff, graph=graph)
             if nf.note:
                 notes.append(nf.note)
         except AnalysisError as exc:
@@ -217,8 +225,16 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
     bm = None
     if ss.uncertainty_given and nf is not None:
         region = dev_boxes if model.region else {}
-        bm = compute_b_min(nf.a, nf.da, x, region, unc_boxes, nominal,
-                           certified=certified_requested((ctrl or {}).get("bounds"), "b_min"))
+        graphs = isinstance(nf.a, GraphExpr) or isinstance(nf.da, GraphExpr)
+        try:                 # the bounds are sampled on the SymPy forms of a and Δa
+            bm = compute_b_min(nf.a, nf.da, x, region, unc_boxes, nominal,
+                               certified=certified_requested((ctrl or {}).get("bounds"),
+                                                             "b_min"))
+        except BudgetExceeded as exc:
+            if not graphs:
+                raise
+            notes.append(f"b_min not computed: {exc}")
+    if bm is not None:
         if bm.value <= 0:
             notes.append(f"b_min = 1 - sup|Δa/a| = {bm.value:.4g} <= 0 over the {bm.over}: the "
                          "uncertainty in the input gain is too large for the sliding law (3.17)")

@@ -30,7 +30,8 @@ _REFERENCE = [False]
 @contextlib.contextmanager
 def sympy_reference() -> Iterator[None]:
     """Within the block, every new :class:`Differentiator` calls ``sympy.diff`` itself
-    (the path before decision 89), for timing and cross-checks only."""
+    and the analysis keeps the whole Lie chain in SymPy (the path before decisions 89
+    and 92), for timing and cross-checks only."""
     old = _REFERENCE[0]
     _REFERENCE[0] = True
     try:

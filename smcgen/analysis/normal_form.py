@@ -21,7 +21,8 @@ import sympy as sp
 
 from smcgen import budgets
 from smcgen.analysis.derivative import Differentiator
-from smcgen.analysis.lie import lie_derivative
+from smcgen.analysis.graph import GraphExpr, LieGraph
+from smcgen.analysis.lie import chain_lie, lie_derivative
 from smcgen.budgets import BudgetExceeded
 from smcgen.errors import AnalysisError
 from smcgen.symbolic import (
@@ -63,6 +64,8 @@ def _rank(rows: list) -> int:
 
 
 def _grad0(e, x, at_op, diff: Differentiator | None = None):
+    if isinstance(e, GraphExpr):
+        return e.graph.gradient(e.sx, at_op)
     d = Differentiator() if diff is None else diff
     out = []
     for xi in x:
@@ -131,6 +134,8 @@ def _symbolic_zero_dynamics(xi, eta, q, x):
     """q(0, η) with η the new symbols, if η are states and ξ = 0 is solvable."""
     if not all(e in x for e in eta):
         return None, None
+    if any(isinstance(e, GraphExpr) for e in xi):      # far beyond what solve() can do
+        return None, None
     others = [xi_ for xi_ in x if xi_ not in eta]
     eta_syms = tuple(sp.Symbol(f"eta{i + 1}" if len(eta) > 1 else "eta", real=True)
                      for i in range(len(eta)))
@@ -165,13 +170,15 @@ def _symbolic_zero_dynamics(xi, eta, q, x):
 
 
 def normal_form(lf, rho, f, g, df, dg, x, eta_given, at_op, boxes,
-                fallback: bool = False, diff: Differentiator | None = None) -> NormalFormResult:
+                fallback: bool = False, diff: Differentiator | None = None,
+                graph: LieGraph | None = None) -> NormalFormResult:
     """Normal form quantities (3.4)-(3.11) and the zero dynamics; see module docstring.
 
     ``fallback``: when η is not given and not found with L_g η ≡ 0, complete it with
     linear coordinates at the operating point (local zero dynamics) instead of raising.
     ``diff``: the memo the chain ``lf`` was made with (the derivatives below are of the
-    same expressions).
+    same expressions); ``graph``: the chain's expression graph, for members of ``lf`` that
+    are :class:`~smcgen.analysis.graph.GraphExpr` (a, Δa, Δb are then graphs too).
     """
     n = len(x)
     d = Differentiator() if diff is None else diff
@@ -201,16 +208,18 @@ def normal_form(lf, rho, f, g, df, dg, x, eta_given, at_op, boxes,
     if np.linalg.matrix_rank(J, tol=1e-9) < n:
         raise AnalysisError("T(x) = (ξ, η) is not a local diffeomorphism at the operating "
                             "point (its Jacobian is singular); choose other η")
-    a = lie_derivative(lf[rho - 1], g, x, d)
+    last = lf[rho - 1]
+    a = chain_lie(last, g, "g", x, "L_g L_f^{ρ-1} h", d, graph, grow=True)
     b = lf[rho]
-    da = lie_derivative(lf[rho - 1], dg, x, d)
-    db = lie_derivative(lf[rho - 1], df, x, d)
+    da = chain_lie(last, dg, "Δg", x, "L_Δg L_f^{ρ-1} h", d, graph, grow=True)
+    db = chain_lie(last, df, "Δf", x, "L_Δf L_f^{ρ-1} h", d, graph, grow=True)
     q = tuple(lie_derivative(e, f, x, d) for e in eta)
     phi = tuple((lie_derivative(e, df, x, d), lie_derivative(e, dg, x, d)) for e in eta)
     for what, e in [("L_g L_f^{ρ-1} h", a), ("L_Δg L_f^{ρ-1} h", da), ("L_Δf L_f^{ρ-1} h", db),
                     *[(f"L_f η_{i + 1}", qi) for i, qi in enumerate(q)],
                     *[(f"L_Δ η_{i + 1}", p) for i, pair in enumerate(phi) for p in pair]]:
-        check_derived_size(e, what)
+        if not isinstance(e, GraphExpr):      # a graph is measured as it is made
+            check_derived_size(e, what)
     Jinv = np.linalg.inv(J)
     if n > rho:
         dq = np.array([_grad0(qi, x, at_op, d) for qi in q], dtype=float)

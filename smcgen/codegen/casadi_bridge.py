@@ -11,21 +11,17 @@ from __future__ import annotations
 from functools import singledispatch
 
 import casadi as ca
-import sympy as sp
+import sympy as sp  # noqa: F401  (the example of to_casadi)
 
+from smcgen import sx
 from smcgen.errors import CodegenError
 from smcgen.ir import ExprFunction, RK4Function
 
 __all__ = ["to_casadi", "casadi_function"]
 
-_UNARY = {
-    sp.exp: ca.exp, sp.log: ca.log, sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan,
-    sp.tanh: ca.tanh, sp.Abs: ca.fabs, sp.sign: ca.sign,
-}
-
 
 def to_casadi(expr, symbols: dict, cache: dict | None = None):
-    """SymPy expression -> CasADi SX, with ``symbols`` mapping SymPy symbols to SX.
+    """:func:`smcgen.sx.to_casadi`, a node outside the model grammar a CodegenError.
 
     Examples
     --------
@@ -35,60 +31,10 @@ def to_casadi(expr, symbols: dict, cache: dict | None = None):
     >>> float(f(0.0))
     2.5
     """
-    cache = {} if cache is None else cache
-    return _conv(sp.sympify(expr), symbols, cache)
-
-
-def _conv(e, symbols, cache):
-    hit = cache.get(e)
-    if hit is not None:
-        return hit
-    if e.is_Symbol:
-        if e not in symbols:
-            raise CodegenError(f"symbol {e} has no value in the generated code")
-        out = symbols[e]
-    elif e.is_Number or e.is_NumberSymbol:
-        if not e.is_real:
-            raise CodegenError(f"complex constant {e} in a control law")
-        out = ca.SX(float(e))
-    elif e.is_Add:
-        args = [_conv(a, symbols, cache) for a in e.args]
-        out = args[0]
-        for a in args[1:]:
-            out = out + a
-    elif e.is_Mul:
-        args = [_conv(a, symbols, cache) for a in e.args]
-        out = args[0]
-        for a in args[1:]:
-            out = out * a
-    elif e.is_Pow:
-        base, expo = e.args
-        b = _conv(base, symbols, cache)
-        if expo == -1:
-            out = 1 / b
-        elif expo == sp.Rational(1, 2):
-            out = ca.sqrt(b)
-        elif expo == 2:
-            out = b * b
-        elif expo.is_Integer and expo > 0:
-            out = ca.constpow(b, float(expo))
-        elif expo.is_Integer:
-            out = 1 / ca.constpow(b, float(-expo))
-        else:
-            out = ca.power(b, _conv(expo, symbols, cache))
-    elif e.func in _UNARY:
-        out = _UNARY[e.func](_conv(e.args[0], symbols, cache))
-    elif isinstance(e, (sp.Min, sp.Max)):
-        fn = ca.fmin if isinstance(e, sp.Min) else ca.fmax
-        args = [_conv(a, symbols, cache) for a in e.args]
-        out = args[0]
-        for a in args[1:]:
-            out = fn(out, a)
-    else:
-        raise CodegenError(f"cannot generate code for {e.func.__name__} in {e}; the control law "
-                           "uses a function outside the model grammar")
-    cache[e] = out
-    return out
+    try:
+        return sx.to_casadi(expr, symbols, cache)
+    except sx.UnsupportedFunction as exc:
+        raise CodegenError(str(exc)) from None
 
 
 @singledispatch

@@ -194,12 +194,18 @@ def _lie_section(doc, model, an):
     if model.kind is not ProcessKind.STATE_SPACE or not an.lie:
         doc.para("Not applicable: a transfer-function model has no state-space output map.")
         return
+    from smcgen.analysis.graph import GraphExpr
     from smcgen.analysis.lie import lie_derivative
     ss = model.state_space
     nominal = model.nominal_values()
     g = [sp.sympify(e).xreplace(nominal) for e in ss.g]
     doc.para("At nominal parameters, k = 0 … ρ (3.3)-(3.8):")
     for k, lf in enumerate(an.lie):
+        if isinstance(lf, GraphExpr):
+            # past SYMPY_CHAIN_NODES the chain is a graph of thousands of operations
+            doc.para(f"L_f^{k} h and the later derivatives are kept as expression graphs "
+                     f"(decision 92): {lf}.")
+            break
         doc.formula(Math(_lie_lhs(k), lf))
         if k < len(an.lie) - 1:
             doc.formula(Math(_lie_lhs(k, g=True), lie_derivative(lf, g, ss.x)))

@@ -35,6 +35,7 @@ LAYERS = {
     # base: data, errors and helpers every stage may use
     "smcgen.errors": 0, "smcgen.version": 0, "smcgen.ir": 0, "smcgen.schemes": 0,
     "smcgen.settings": 0, "smcgen.files": 0, "smcgen.budgets": 0, "smcgen.symbolic": 0,
+    "smcgen.sx": 0,
     "smcgen.model": 1,        # YAML -> ProcessModel
     "smcgen.analysis": 2,     # ProcessModel -> Analysis
     "smcgen.synthesis": 3,    # Analysis -> ControllerLaw; baselines' designs
