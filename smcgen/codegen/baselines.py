@@ -205,14 +205,15 @@ def _pidsmc(ctrl, name, label) -> dict:
         from string import Template
         obs_fn = Template(_OBS_FN).substitute(NAME=name, **_sizes("OBS", funcs[1]))
         obs_step = _OBS_STEP
-    sp = {"SP_ARGS": "double r", "SP_BODY": "(void) s; (void) r;   /* a regulator */"}
+    sp = {"SP_ARGS": "double r", "SP_BODY": "s->r[0] = r - YOP;"}
     fields = ["double kp[1]", "double ki[1]", "double si[1]", "double s_prev[1]",
-              f"double xo[{nx}]"]
+              f"double xo[{nx}]", "double r[1]"]
     subst = {"NAME": name, "LABEL": comment(label, "baseline label"), "VERSION": __version__,
              "NX": nx, "NY": ny, "TS": _num(ctrl.ts), "ULO": _num(ctrl.lo),
              "UHI": _num(ctrl.hi), "UOP": _num(ctrl.u_op), "SATURATED": _SAT,
              "KP0": _num(ctrl.kp0), "KI0": _num(ctrl.ki0), "KD": _num(ctrl.kd),
              "G1": _num(ctrl.g1), "G2": _num(ctrl.g2), "XOP": _nums(ctrl.xop),
+             "C1": _num(ctrl.c1), "YOP": _num(ctrl.y_op),
              "MEAS_IDX": ", ".join(str(int(i)) for i in ctrl.meas),
              "XO0": _nums(ctrl.xo0 if obs is not None else [0.0] * nx),
              "LAW_AT": "    law(s->xo, f);                 /* at the observer's estimate */"

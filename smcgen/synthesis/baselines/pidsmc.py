@@ -7,7 +7,7 @@ online" with initial K_p = 6, K_i = 0.2, K_d = 0.5, λ = 2 and adaptation rates 
 (docs/method.md, Baselines). The paper is not in the thesis text; this is our reading of
 that summary (docs/decisions.md 53), on the normal form of the model (3.4)-(3.8):
 
-    s = Σ_{i=1}^{ρ} C(ρ−1, i−1) λ^{ρ−i} ξ_i          (ρ = 2: s = ξ2 + λ ξ1)
+    s = Σ_{i=1}^{ρ} C(ρ−1, i−1) λ^{ρ−i} ξ_i − λ^{ρ−1} r   (ρ = 2: s = ξ2 + λ (ξ1 − r))
     u = [ −b − Σ_{i=1}^{ρ−1} C(ρ−1, i−1) λ^{ρ−i} ξ_{i+1}       nonlinearity compensation
           − (K_p s + K_i ∫s dt + K_d ṡ) ] / a                + state feedback + PID of s
     K_p(k+1) = K_p(k) + γ1 s(k)²,  K_i(k+1) = K_i(k) + γ2 s(k) ∫s dt   (gradient steps)
@@ -17,6 +17,8 @@ the thesis's γ ∈ {0.01, 0.1, 0.2} would change nothing visible, while the the
 that γ changes the response markedly), at the estimate of the model's own sliding
 observer (the proposed controller's, so both see the same x̂), ṡ by backward difference,
 ∫s by a rectangle sum frozen while the command is saturated (anti-windup), K_d fixed.
+A setpoint r (deviation of the output, ``set_setpoint`` in absolute units as every
+controller's) enters the tracking error of ξ_1 = h, the only one of the ξ_i it shifts.
 """
 from __future__ import annotations
 
@@ -66,6 +68,8 @@ class PidSmc:
         #: smcgen.codegen.baselines evaluates through CasADi
         self.c_law = (tuple(x), tuple(exprs))
         self.c_observer = law.functions.get("obs")
+        self.c1 = float(c[0])              # the weight of ξ_1 = h in s: the setpoint's
+        self.y_op = float(ss.output_op)
         self.kp0, self.ki0, self.kd = float(cfg["Kp"]), float(cfg["Ki"]), float(cfg["Kd"])
         self.g1 = self.g2 = float(gamma)
         self.ts = float(law.constants["TS"])
@@ -87,8 +91,13 @@ class PidSmc:
         self.s_prev = None
         self.u_last = 0.0
         self.xo = list(self.xo0)
+        self.r = 0.0
         self.status = 0
         self.state = {"delta": 0.0, "k_hat": 0.0}
+
+    def set_setpoint(self, r) -> None:
+        """Output setpoint in absolute units (the deviation r enters s as −λ^{ρ−1} r)."""
+        self.r = float(r) - self.y_op
 
     def step(self, y) -> float:
         y = np.atleast_1d(np.asarray(y, dtype=float))
@@ -97,6 +106,7 @@ class PidSmc:
             x[idx] = float(y[j]) - self.xop[idx]
         xe = list(self.xo) if self._obs is not None else x
         s, fb, a, b = (float(v) for v in self._f(xe))
+        s -= self.c1 * self.r
         sdot = 0.0 if self.s_prev is None else (s - self.s_prev) / self.ts
         self.s_prev = s
         v = -(self.kp * s + self.ki * self.si + self.kd * sdot)
