@@ -66,6 +66,12 @@ def main() -> int:
             print(f"{name}: {len(res.history)} candidates, {samples} draws, {elapsed:.0f} s")
             for tun in res.tunables:
                 print(f"  {tun['path']}: {tun['untuned']} -> {tun['tuned']}")
+            val = res.validation["after"]
+            n_val = res.validation["before"]["samples"]
+            if "lost_settled" in val:        # the chosen design, paired with the untuned one
+                print(f"  selection ({n_val} draws, seed {res.validation['seed']}): "
+                      f"{round(val['won_settled'] * n_val)} plants won, "
+                      f"{round(val['lost_settled'] * n_val)} lost")
             print(f"  out of sample ({check} draws, seed {CHECK_SEED}):")
             print(f"  {'':8s}{'median IAE':>14s}{'settled':>10s}{'median TV(u)':>14s}")
             for label, v in (("before", b), ("after", t)):

@@ -31,16 +31,22 @@ first seconds on 98 % of the draws, harmlessly, so it forbade every improvement.
 
 Selection: the search's successive improvements (its best feasible candidate each time it
 improved, the last ``VALIDATED``) are scored again on ``VALIDATION_FACTOR`` ×
-``spec.samples`` *validation* draws (seed + 1) against the untuned design there, and the
-best one feasible there that loses none of the plants the untuned design settles there is
-the result; none: the untuned design (the file is written unchanged). (A net-win rule — a
-one-sided 95 % bound of won − lost ≥ 0 — let through a tanks_rd3 design that lost 2 of 400
-new plants: the engineer's constraint is per plant, not on the fraction alone.) On
-tanks_rd3 the best candidate on the tuning draws kept every one of them and
-lost 2 % of new plants (a stiffer loop saturates the pump and a level overshoots its region),
-and with validation on as many draws as the tuning, one plant in 400; a train/validation
-split, with more validation draws than tuning ones for losses that rare, is the remedy.
-``check`` then reports both designs on draws neither step saw (seed + 2, or ``check_seed``).
+``spec.samples`` *validation* draws (seed + 1) against the untuned design there, and
+:func:`choose_validated` returns the one with the lowest objective there among those that
+settle, paired draw by draw, at least as many of those plants as they lose (won ≥ lost: the
+settled fraction not lower on the same plants) within the TV(u) limit; none: the untuned
+design (the file is written unchanged). The objective still pays ``SETTLED_PENALTY`` per unit
+fraction lost, so of two designs a trader ranks lower. Why paired net on many draws, not
+"loses none" on fewer (decision A-h8): the plants a design loses are the few that the untuned
+design settles within a hair of a bound (on tanks_rd3 a tank level 0.008 cm inside its
+region); every candidate of the tanks_rd3 search, k̂(0) × 2 alone included, loses 3 to 14 of
+4000 validation plants, so a zero-loss rule only said whether a sample of 800 happened to hold
+one of them, and it chose the design whose net on 4000 (and on 8000 new) draws is negative —
+the one that then lost 2 of 400 check plants. The paired net (won − lost) has the sign of its
+8000-draw value for every candidate at 4000 draws, not at 800 or 2000: the validation draws
+must be many because status changes are rare (about 0.5 % of the plants on tanks_rd3), and
+they are cheap beside the compile of a candidate. ``check`` then reports both designs on draws
+neither step saw (seed + 2, or ``check_seed``).
 
 Search: :func:`scipy.optimize.minimize` with Nelder–Mead over log a, a the factor of each
 tunable in its bounds (``Tunable.low``..``high``), started from a = 1 with a simplex of
@@ -54,6 +60,7 @@ import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -69,7 +76,7 @@ from smcgen.sim.tune_report import tune_json, write_tune_report
 
 __all__ = ["TuneSpec", "TuneResult", "tune", "evaluate", "active_tunables",
            "candidate_overrides", "tuned_model_text", "write_tune_report", "tune_json",
-           "IAE_CAP", "SETTLED_PENALTY", "TV_FACTOR", "VALIDATED",
+           "choose_validated", "IAE_CAP", "SETTLED_PENALTY", "TV_FACTOR", "VALIDATED",
            "VALIDATION_FACTOR"]
 
 #: IAE of a draw is capped at this multiple of the untuned median IAE (and NaN -> the cap).
@@ -80,8 +87,10 @@ SETTLED_PENALTY = 20.0
 TV_FACTOR = 2.0
 #: Improvements of the search re-scored on the validation draws to choose the result.
 VALIDATED = 10
-#: Validation draws per tuning draw: a plant lost once in a few hundred must show there.
-VALIDATION_FACTOR = 4
+#: Validation draws per tuning draw: the paired net won - lost of a candidate counts rare
+#: status changes (~0.5 % of the plants on tanks_rd3); its sign is right at 20 N = 4000
+#: draws there, not at 4 N or 10 N (decision A-h8).
+VALIDATION_FACTOR = 20
 _DIGITS = 6               # significant digits of a written setting
 
 
@@ -286,7 +295,7 @@ def evaluate(model, scenario: str, overrides: dict, spec: MonteCarloSpec, out_di
     parallel execution options); asked for without that support they are an error rather
     than silently ignored.
     """
-    kwargs = {}
+    kwargs: dict[str, Any] = {}
     params = inspect.signature(run_montecarlo).parameters
     for name, value in (("workers", workers), ("scheduler", scheduler)):
         if value is None:
@@ -304,6 +313,7 @@ def _outcome(res, cap: float | None = None) -> dict:
     iae = np.asarray(res.metrics["iae"], float)
     tv = np.asarray(res.metrics["tv_u"], float)
     fin = iae[np.isfinite(iae)]
+    out: dict[str, Any]
     out = {"samples": int(len(iae)), "seed": int(res.spec.seed),
            "settled_fraction": float(np.mean(res.settled)),
            "diverged": int(np.sum(res.diverged)),
@@ -350,6 +360,38 @@ def _score(o: dict, ref: dict) -> tuple[float, bool]:
     excess = max(0.0, tv / tv_max - 1.0) if tv_max > 0 else (0.0 if tv <= 0 else 1.0)
     f += SETTLED_PENALTY * (short + o["lost_settled"]) + min(excess, 1e3)
     return float(f), bool(short <= 1e-12 and excess <= 0.0)
+
+
+def choose_validated(ref: dict, scored) -> tuple[int | None, list]:
+    """The design kept by the selection on the validation draws (module docstring).
+
+    ``ref`` is the untuned design's outcome on those draws, ``scored`` a list of ``(index,
+    outcome)`` of candidates on the same draws, outcomes with the paired fields of
+    :func:`_paired` (``won_settled``, ``lost_settled``: fractions of the draws). Feasible:
+    the candidate settles, draw by draw, at least as many of the plants as it loses
+    (won ≥ lost, so its settled fraction is not lower on the same plants) and meets the
+    TV(u) limit of :func:`_score`. Returns the index of the feasible candidate with the
+    lowest objective (the first of equals; ``None`` when none is feasible or none beats
+    the untuned objective 1) and each candidate's ``(objective, feasible)``.
+
+    Examples
+    --------
+    >>> ref = {"mean_capped_iae": 10.0, "settled_fraction": 0.8, "tv_u_median": 1.0}
+    >>> trader = {"mean_capped_iae": 8.0, "settled_fraction": 0.8, "tv_u_median": 1.5,
+    ...           "won_settled": 0.002, "lost_settled": 0.002}
+    >>> loser = {**trader, "mean_capped_iae": 7.0, "settled_fraction": 0.799,
+    ...          "won_settled": 0.001}
+    >>> choose_validated(ref, [(3, loser), (5, trader)])[0]
+    5
+    """
+    pick, best, verdicts = None, 1.0, []
+    for i, o in scored:
+        f, ok = _score(o, ref)
+        ok = ok and o["won_settled"] >= o["lost_settled"] - 1e-12
+        verdicts.append((f, ok))
+        if ok and f < best:
+            pick, best = i, f
+    return pick, verdicts
 
 
 class _Budget(Exception):
@@ -410,7 +452,7 @@ def tune(model, scenario: str | None = None, spec: TuneSpec | None = None, out_d
                          "tunable setting that applies ("
                          + "; ".join(f"{s['path']}: {s['reason']}" for s in skipped) + ")",
                          None, model.source)
-    run = dict(workers=spec.workers, scheduler=spec.scheduler)
+    run: dict[str, Any] = dict(workers=spec.workers, scheduler=spec.scheduler)
     mc = spec.mc(spec.seed)
     base = evaluate(model, name, {}, mc, out_dir, **run)
     ref = _outcome(base)
@@ -466,25 +508,25 @@ def tune(model, scenario: str | None = None, spec: TuneSpec | None = None, out_d
         pass
     # Selection on validation draws (seed + 1): the last VALIDATED improvements of the search,
     # from the mildest to the best on the tuning draws, each scored on new plants against the
-    # untuned design there; the best feasible one is kept (else the untuned design). A design
-    # tuned to its own draws can lose plants it never saw; this is where that shows.
+    # untuned design there (choose_validated). A design tuned to its own draws can lose plants
+    # it never saw; this is where that shows.
     val_spec = replace(spec.mc(spec.validation_seed),
                        samples=min(VALIDATION_FACTOR * spec.samples, 10_000_000))
     val_base = evaluate(model, name, {}, val_spec, out_dir, **run)
     val_ref = _outcome(val_base, cap)
-    chosen, chosen_val, val_best = history[0], val_ref, 1.0
+    scored = []
     for i in [i for i in path if i != 0][-VALIDATED:]:
-        h = history[i]
-        res = evaluate(model, name, h["overrides"], val_spec, out_dir, **run)
+        res = evaluate(model, name, history[i]["overrides"], val_spec, out_dir, **run)
         o = _outcome(res, cap)
         _paired(o, val_base, res)
-        f, ok = _score(o, val_ref)
-        # a candidate may not lose a validation plant the untuned design settles: a net win
-        # (more won than lost, even at 95 %) still lost 2 of 400 new plants on tanks_rd3
-        ok = ok and o["lost_settled"] == 0
-        h["validation"] = {"objective": f, "feasible": ok, **o}
-        if ok and f < val_best:
-            chosen, chosen_val, val_best = h, o, f
+        scored.append((i, o))
+    pick, verdicts = choose_validated(val_ref, scored)
+    for (i, o), (f, ok) in zip(scored, verdicts):
+        history[i]["validation"] = {"objective": f, "feasible": ok, **o}
+    chosen, chosen_val, val_best = history[0], val_ref, 1.0
+    if pick is not None:
+        chosen, chosen_val = history[pick], dict(scored)[pick]
+        val_best = chosen["validation"]["objective"]
     over = chosen["overrides"]
     tunables = []
     written0 = candidate_overrides(active, np.ones(len(active)))   # the untuned, as written

@@ -19,11 +19,11 @@ from smcgen.cli import main
 from smcgen.scenario import MonteCarloSpec, run_montecarlo
 
 #: (model, tuning samples, candidates); the check uses CHECK_SAMPLES new draws
-CASES = [("ch3_cstr", 200, 40),
-         pytest.param("tanks_rd3", 200, 40, marks=pytest.mark.xfail(strict=True, reason=(
-             "2026-12-15, per-draw seeds: median IAE 237.4 -> 204.0 s·cm and TV(u) 9.55 -> "
-             "12.0 (<= 2x) on the 400 check draws, but settled 87.25 % -> 86.75 % (2 plants "
-             "lost) although the chosen design lost none of its 800 validation plants")))]
+#: (model, tuning samples, candidates); the check uses CHECK_SAMPLES new draws. On tanks_rd3
+#: (2026-12-15, decision A-h8): median IAE 237.4 -> 208.4 s·cm, settled 87.25 % -> 87.5 %
+#: (1 plant lost, 2 won), TV(u) 9.55 -> 12.5; before A-h8 the selection kept a design that
+#: lost 2 of these 400 plants and won none.
+CASES = [("ch3_cstr", 200, 40), ("tanks_rd3", 200, 40)]
 SPREAD = 0.25
 CHECK_SEED, CHECK_SAMPLES = 2024, 400
 
