@@ -18,7 +18,6 @@ import smcgen
 from smcgen.cli import main
 from smcgen.scenario import MonteCarloSpec, run_montecarlo
 
-#: (model, tuning samples, candidates); the check uses CHECK_SAMPLES new draws
 #: (model, tuning samples, candidates); the check uses CHECK_SAMPLES new draws. On tanks_rd3
 #: (2026-12-15, decision A-h8): median IAE 237.4 -> 208.4 s·cm, settled 87.25 % -> 87.5 %
 #: (1 plant lost, 2 won), TV(u) 9.55 -> 12.5; before A-h8 the selection kept a design that
