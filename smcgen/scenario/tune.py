@@ -37,7 +37,7 @@ settle, paired draw by draw, at least as many of those plants as they lose (won 
 settled fraction not lower on the same plants) within the TV(u) limit; none: the untuned
 design (the file is written unchanged). The objective still pays ``SETTLED_PENALTY`` per unit
 fraction lost, so of two designs a trader ranks lower. Why paired net on many draws, not
-"loses none" on fewer (decision A-h8): the plants a design loses are the few that the untuned
+"loses none" on fewer (decision 93): the plants a design loses are the few that the untuned
 design settles within a hair of a bound (on tanks_rd3 a tank level 0.008 cm inside its
 region); every candidate of the tanks_rd3 search, k̂(0) × 2 alone included, loses 3 to 14 of
 4000 validation plants, so a zero-loss rule only said whether a sample of 800 happened to hold
@@ -89,7 +89,7 @@ TV_FACTOR = 2.0
 VALIDATED = 10
 #: Validation draws per tuning draw: the paired net won - lost of a candidate counts rare
 #: status changes (~0.5 % of the plants on tanks_rd3); its sign is right at 20 N = 4000
-#: draws there, not at 4 N or 10 N (decision A-h8).
+#: draws there, not at 4 N or 10 N (decision 93).
 VALIDATION_FACTOR = 20
 _DIGITS = 6               # significant digits of a written setting
 

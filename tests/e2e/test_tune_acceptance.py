@@ -19,10 +19,10 @@ from smcgen.cli import main
 from smcgen.scenario import MonteCarloSpec, run_montecarlo
 
 #: (model, tuning samples, candidates); the check uses CHECK_SAMPLES new draws. On tanks_rd3
-#: (2026-12-15, decision A-h8): median IAE 237.4 -> 208.4 s·cm, settled 87.25 % -> 87.5 %
-#: (1 plant lost, 2 won), TV(u) 9.55 -> 12.5; before A-h8 the selection kept a design that
+#: (2026-12-15, decision 93): median IAE 237.4 -> 208.4 s·cm, settled 87.25 % -> 87.5 %
+#: (1 plant lost, 2 won), TV(u) 9.55 -> 12.5; before decision 93 the selection kept a design that
 #: lost 2 of these 400 plants and won none. On ch3_cstr: median IAE 1.030 -> 0.775, settled
-#: 80 % -> 98.5 %, TV(u) 13.3 -> 18.8 (before A-h8: 1.021, 82.75 %, 17.6).
+#: 80 % -> 98.5 %, TV(u) 13.3 -> 18.8 (before decision 93: 1.021, 82.75 %, 17.6).
 CASES = [("ch3_cstr", 200, 40), ("tanks_rd3", 200, 40)]
 SPREAD = 0.25
 CHECK_SEED, CHECK_SAMPLES = 2024, 400

@@ -1,4 +1,4 @@
-"""``smcgen tune``'s selection on the validation draws (decision A-h8), on synthetic ensembles:
+"""``smcgen tune``'s selection on the validation draws (decision 93), on synthetic ensembles:
 the design kept settles, paired draw by draw, at least as many plants as it loses and has
 the lowest objective of those that do; a design with a net loss is never kept, however good
 its IAE; and on a tanks_rd3-like case the former rule ("loses none of the plants", on 4 N
