@@ -69,6 +69,68 @@ def _finite_metrics(met: dict, name: str, label: str, warnings: list) -> dict:
     return out
 
 
+def designed_rate(settings: Mapping) -> tuple[float, str] | None:
+    """(the slowest rate of the designed sliding dynamics, what it is) from the resolved
+    settings: the slowest root of c_0 + c_1 s + … + c_ρ s^ρ (the surface (3.18) with the
+    integral's c_0, or the ch. 2 surface c_1 + c_2 s), in 1/time unit; None without a
+    surface.
+
+    Examples
+    --------
+    >>> designed_rate({"sliding": {"c": [1.0]}, "integral": {"gain": 0.25, "c0": 0.25}})
+    (0.25, 'the integral rate λ_I')
+    >>> designed_rate({"sliding": {"c": [4.0, 1.0]}})
+    (4.0, 'the surface root')
+    """
+    import numpy as np
+    c = (settings.get("sliding") or {}).get("c") if isinstance(settings.get("sliding"),
+                                                               Mapping) else None
+    if not c:
+        return None
+    integral = settings.get("integral")
+    c0 = float(integral.get("c0", 0.0)) if isinstance(integral, Mapping) else 0.0
+    coeffs = ([c0] if c0 > 0 else []) + [float(v) for v in c]
+    if len(coeffs) < 2:
+        return None
+    roots = np.roots(coeffs[::-1])
+    if not len(roots) or np.any(roots.real >= 0):
+        return None
+    k = int(np.argmin(np.abs(roots.real)))
+    rate = float(-roots[k].real)
+    is_int = c0 > 0 and math.isclose(rate, float(integral.get("gain", math.nan)),
+                                     rel_tol=1e-6)
+    return rate, "the integral rate λ_I" if is_int else "the surface root"
+
+
+def slow_design_warning(settings: Mapping, met: Mapping, sc: Mapping, horizon: float,
+                        time_unit: str) -> str | None:
+    """Why an unsettled run may not have settled, when the design says so: an error in its
+    slowest designed mode (rate p) enters the 2 % band only after about ln(50)/p, and the
+    horizon leaves less after the scenario's last event (setpoint change, disturbance
+    onset), the last 10 % of it excepted (what ``settled`` asks, docs/json-outputs.md).
+    Only for a run that did not settle: how much of the error is in that mode depends on
+    the scenario (a model error that only the integral removes is all in it)."""
+    if met.get("settled") or met.get("settling_time") is not None:
+        return None
+    got = designed_rate(settings)
+    if got is None:
+        return None
+    rate, what = got
+    events = [0.0] + [float(d.get("from", 0.0)) for d in sc.get("disturbances") or []]
+    setpoint = sc.get("setpoint")
+    if isinstance(setpoint, Mapping):
+        events.append(float(setpoint.get("at", 0.0)))
+    t_event = max(events)
+    need, left = math.log(50.0) / rate, 0.9 * horizon - t_event
+    if need <= left:
+        return None
+    return (f"the design's slowest closed-loop rate is {rate:.4g} 1/{time_unit} ({what}): "
+            f"an error in that mode enters the 2 % band only after about ln(50)/{rate:.4g} = "
+            f"{need:.4g} {time_unit}, more than the {max(left, 0.0):.4g} {time_unit} the "
+            f"horizon leaves after t = {t_event:.4g} (its last 10 % excepted); lengthen the "
+            "horizon, or make the design faster (integral.gain, sliding; smcgen tune)")
+
+
 def process_of(model):
     """What the whole-process metrics read of a run of ``model``
     (:class:`~smcgen.sim.metrics.Process`): the states, their operating point and the
@@ -299,6 +361,9 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
     met = _judged(res, metrics(res), process, model, name, "the closed loop", warnings)
     met["final_abs_error"] = float(np.abs(res.y[-1] - res.r[-1]))
     met = _finite_metrics(met, name, "the closed loop", warnings)
+    slow = slow_design_warning(settings, met, sc, horizon, model.time_unit)
+    if slow:
+        warnings.append(f"scenario {name}: the closed loop: {slow}")
     baselines = {}
     for i, bname in enumerate(sc.get("compare") or []):
         from smcgen.synthesis.baselines import make_baselines
