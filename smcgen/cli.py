@@ -475,9 +475,20 @@ def _simulate(args) -> int:
         cells = "".join(f"{'—' if met[k] is None else format(met[k], '.4g'):>15s}"
                         for k in METRIC_KEYS)
         print(f"{name:24s}{cells}  {met['status_flags']}")
-    for _, _, settings in results.values():
+    # a failed assumption of the design is the same in every scenario that runs it: once
+    shared: dict = {}
+    for name, (_, _, settings) in results.items():
+        for w in settings.get("assumption_warnings") or ():
+            shared.setdefault(w, []).append(name)
+    for w, names in shared.items():
+        where = ("every scenario" if len(names) == len(results) > 1 else
+                 f"scenario{'s' if len(names) > 1 else ''} {', '.join(names)}")
+        print(f"warning: {where}: {w}")
+    for name, (_, _, settings) in results.items():
+        own = {f"scenario {name}: {w}" for w in settings.get("assumption_warnings") or ()}
         for w in settings.get("warnings", []):
-            print(f"warning: {w}")
+            if w not in own:
+                print(f"warning: {w}")
     for f in rep["files"]:
         print(f"wrote {f}")
     return 0
