@@ -379,10 +379,14 @@ def _scenario_section(doc, model, results, files):
     for name, (_, met, _) in results.items():
         rows.append([name, model.scenarios[name].get("figure") or "",
                      *("—" if met[k] is None else f"{met[k]:.4g}" for k in METRIC_KEYS),
-                     met["status_flags"]])
-    doc.table(["scenario", "figure", *METRIC_KEYS, "status_flags"], rows)
+                     met["status_flags"], "yes" if met.get("settled") else "no",
+                     met.get("verdict", "")])
+    doc.table(["scenario", "figure", *METRIC_KEYS, "status_flags", "settled", "verdict"],
+              rows)
     doc.para("Metrics as smcgen simulate computes them (docs/json-outputs.md): u in "
-             "deviation units; status_flags as the generated controller reports them.")
+             "deviation units; status_flags as the generated controller reports them; "
+             "settled judges the whole process (the output in its 2 % band to the end, every "
+             "state inside its region), and the verdict says why.")
     for fname, names in files.items():
         fig = model.scenarios[names[0]].get("figure")
         doc.image(fname, (f"Thesis Fig. {fig}: " if fig else "") + ", ".join(names))

@@ -302,7 +302,8 @@ def test_report_of_every_shipped_model_equals_analyze_and_simulate_json(name, tm
     _check_rows(rows, truth)
     assert main(["simulate", str(MODELS / f"{name}.yaml"), "--scenario", scenario, "--json",
                  "--out", str(tmp_path / "sim")]) == 0
-    sim = json.loads(capsys.readouterr().out)["scenarios"][scenario]["controller"]
+    run = json.loads(capsys.readouterr().out)["scenarios"][scenario]
+    sim = run["controller"]
     row = re.search(rf"<tr><td>{re.escape(scenario)}</td><td>[^<]*</td>(.*?)</tr>", text)
     assert row is not None
     cells = [html.unescape(c) for c in re.findall(r"<td>(.*?)</td>", row.group(1))]
@@ -313,3 +314,5 @@ def test_report_of_every_shipped_model_equals_analyze_and_simulate_json(name, tm
         else:
             assert float(cell) == pytest.approx(want, rel=5e-4, abs=1e-12), (key, cell, want)
     assert int(cells[len(METRIC_KEYS)]) == sim["status_flags"]
+    assert cells[len(METRIC_KEYS) + 1] == ("yes" if sim["settled"] else "no")
+    assert cells[len(METRIC_KEYS) + 2] == run["verdict"]
