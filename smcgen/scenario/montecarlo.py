@@ -106,7 +106,7 @@ class MonteCarloResult:
     delay_spread: float
     names: tuple                    # drawn quantities, columns of ``draws``
     draws: np.ndarray               # (samples, len(names))
-    nominal_draw: np.ndarray        # the centre of the draws (the scenario's plant)
+    nominal_draw: np.ndarray        # the scenario's plant: its value of each drawn quantity
     metrics: dict                   # metric -> (samples,) float array (NaN = none)
     settled: np.ndarray             # bool (samples,)
     diverged: np.ndarray            # bool (samples,)
@@ -121,6 +121,10 @@ class MonteCarloResult:
     # scenario's baselines on the same draws (``MonteCarloSpec.compare``)
     baselines: dict = field(default_factory=dict)
     summary: dict = field(default_factory=dict)
+    # (low, high) of the uniform box each quantity is drawn on: an uncertain parameter's
+    # declared range (whatever the scenario's value), ±spread around the scenario's value
+    # for a physical parameter and the delay
+    box: tuple = ()
     # how the run was executed: {"workers": K or None, "scheduler": address or None,
     # "chunks": count}; not in ``summary``, which is the same however it ran
     execution: dict = field(default_factory=dict)
@@ -779,6 +783,7 @@ def _run(model, name, spec, out_dir, progress, k_workers, client, scheduler):
         flags=flags, t=np.asarray(nominal.t)[idx], y=ys, y_nominal=y_nom, r=r_nom,
         engine=plan.engine, hold_operating_point=bool(plan.sc.get("hold_operating_point")),
         baselines=base,
+        box=tuple((float(lo), float(hi)) for lo, hi in zip(plan.lows, plan.highs)),
         execution={"workers": k_workers or None, "scheduler": scheduler,
                    "chunks": len(parts)})
     return replace(result, summary=summarize(result))
@@ -842,7 +847,8 @@ def summarize(res: MonteCarloResult) -> dict:
         "model": res.model, "scenario": res.scenario, "samples": n, "seed": res.spec.seed,
         "engine": res.engine,
         "drawn": {nm: {"low": float(res.draws[:, j].min()), "high": float(res.draws[:, j].max()),
-                       "centre": float(res.nominal_draw[j])}
+                       "centre": float(res.nominal_draw[j]),
+                       **({"box": list(res.box[j])} if res.box else {})}
                   for j, nm in enumerate(res.names)},
         "spread": res.spread, "delay_spread": res.delay_spread,
         "hold_operating_point": res.hold_operating_point,

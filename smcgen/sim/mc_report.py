@@ -50,11 +50,12 @@ def montecarlo_markdown(res) -> str:
              f"left the region (a state outside its region at some time, so not settled): "
              f"{s['left_region']} ({percent(s['left_region_fraction'])} %), longest time "
              f"outside {_g(s['worst_left_region_time'])} {_line(res.time_unit)}.", "",
-             "| drawn | low | high | centre | Spearman ρ with IAE |",
-             "|---|---|---|---|---|"]
+             "| drawn | drawn on | low | high | scenario's value | Spearman ρ with IAE |",
+             "|---|---|---|---|---|---|"]
     for nm, d in s["drawn"].items():
-        lines.append(f"| {nm} | {d['low']:.5g} | {d['high']:.5g} | {d['centre']:.5g} | "
-                     f"{_g(s['iae_rank_correlation'].get(nm))} |")
+        box = (f"[{d['box'][0]:.5g}, {d['box'][1]:.5g}]" if d.get("box") else "—")
+        lines.append(f"| {nm} | {box} | {d['low']:.5g} | {d['high']:.5g} | "
+                     f"{d['centre']:.5g} | {_g(s['iae_rank_correlation'].get(nm))} |")
     lines += ["", "| metric | min | 5 % | median | 95 % | max |", "|---|---|---|---|---|---|"]
     for key, q in s["metrics"].items():
         if q is None:
@@ -171,7 +172,8 @@ def _figure(res) -> bytes:
     ax.grid(alpha=0.3)
     fig_label = f", thesis Fig. {res.figure} scenario" if res.figure else ""
     fig.suptitle(literal(textwrap.fill(f"{res.title}: Monte Carlo, {len(res.settled)} plants "
-                                       f"around '{res.scenario}'{fig_label}", 110)),
+                                       f"drawn for scenario '{res.scenario}'{fig_label}",
+                                       110)),
                  fontsize=11)
     fig.tight_layout()
     return figure_png(fig)

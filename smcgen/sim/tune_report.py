@@ -128,7 +128,7 @@ def _figure(res) -> bytes:
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3)
     fig.suptitle(literal(f"{res.model}: {res.scheme} before and after smcgen tune, "
-                         f"{first.spec.samples} check draws around '{res.scenario}' "
+                         f"{first.spec.samples} check draws for scenario '{res.scenario}' "
                          f"(seed {first.spec.seed})"), fontsize=11)
     fig.tight_layout()
     return figure_png(fig)

@@ -48,6 +48,8 @@ def test_draws_are_uniform_over_the_ranges_and_reproducible(ch3, build):
     col = a.draws[:, 0]
     assert col.min() >= 0.1 and col.max() <= 0.3
     assert stats.kstest((col - 0.1) / 0.2, "uniform").pvalue > 1e-3
+    # drawn on e_f's declared range, whatever the scenario's value (the summary says both)
+    assert a.summary["drawn"]["e_f"]["box"] == pytest.approx([0.1, 0.3], abs=1e-15)
     assert np.array_equal(a.draws, b.draws)
     assert np.array_equal(a.metrics["iae"], b.metrics["iae"])
     assert not np.array_equal(a.draws, c.draws)
