@@ -1,8 +1,9 @@
 """Uncertainty bound b_min = 1 − sup |Δa/a|, eq. (3.17), over the uncertain box and region.
 
-The supremum is taken over the corners of the uncertain-parameter box and a
-deterministic sample of the operating region (``region:`` in the model file;
-without it, at the operating point only, which the report says). If a(x)
+The supremum is taken over the corners of the uncertain-parameter box and, in the
+operating region (``region:`` in the model file; without it, at the operating point
+only, which the report says), its corners, a deterministic sample and a local
+maximisation from the best samples — as for f_max. If a(x)
 changes sign in the region, the bound does not exist and b_min is −inf. If a(x),
 Δa(x) or the f_max function is undefined (NaN) or infinite at a sample, the bound
 does not exist either: an AnalysisError names the sample (narrow the region or fix
@@ -132,16 +133,25 @@ def b_min(a, da, x, op_dev_box: dict, unc_boxes: dict, nominal: dict, seed: int 
     fd = numeric_function(list(x) + unc, da, "numpy")
     rng = np.random.default_rng(seed)
     if op_dev_box:
-        cols = []
-        for xi in x:
-            lo, hi = op_dev_box.get(xi, (0.0, 0.0))
-            cols.append(np.concatenate([[0.0, lo, hi], rng.uniform(lo, hi, _SAMPLES)]))
-        states = np.array(cols)
+        lo_x = np.array([op_dev_box.get(xi, (0.0, 0.0))[0] for xi in x], float)
+        hi_x = np.array([op_dev_box.get(xi, (0.0, 0.0))[1] for xi in x], float)
+        # the operating point, the region's corners (every one, as f_max visits them, while
+        # they are at most MAX_UNCERTAIN_CORNERS; else the lowest and the highest) and
+        # uniform samples; columns are points
+        if 2 ** len(x) <= budgets.MAX_UNCERTAIN_CORNERS:
+            corners = [np.where(np.array(c, bool), hi_x, lo_x)
+                       for c in product([0, 1], repeat=len(x))]
+        else:
+            corners = [lo_x, hi_x]
+        samples = np.array([rng.uniform(lo, hi, _SAMPLES) for lo, hi in zip(lo_x, hi_x)])
+        states = np.hstack([np.zeros((len(x), 1)), np.array(corners).T,
+                            samples.reshape(len(x), _SAMPLES)])
         over = "region"
     else:
         states = np.zeros((len(x), 1))
         over = "operating point"
     worst = 0.0
+    starts: list = []            # (|Δa/a|, sample, uncertain corner) to refine from
     corners = list(product(*[unc_boxes.get(s, (float(nominal.get(s, 0)),) * 2) for s in unc]))
     for corner in corners or [()]:
         args = [states[i] for i in range(len(x))] + [np.full(states.shape[1], v) for v in corner]
@@ -162,7 +172,13 @@ def b_min(a, da, x, op_dev_box: dict, unc_boxes: dict, nominal: dict, seed: int 
                    for k in (k_lo, k_hi)]
             where = " and ".join(f"a = {av[k]:.4g} at {p}" for k, p in zip((k_lo, k_hi), pts))
             return BMin(-np.inf, over, constant, where)
-        worst = max(worst, float(np.max(np.abs(dv / av))))
+        ratio = np.abs(dv / av)
+        worst = max(worst, float(np.max(ratio)))
+        for i in np.argsort(ratio)[-5:]:            # the best starts over every corner
+            starts.append((float(ratio[i]), int(i), corner))
+    if op_dev_box and not constant:
+        starts.sort(key=lambda t: t[0])
+        worst = max(worst, _refine_ratio(fa, fd, states, starts[-5:], lo_x, hi_x))
     cert = None
     if certified:
         box = {**{xi: op_dev_box.get(xi, (0.0, 0.0)) for xi in x},
@@ -172,6 +188,30 @@ def b_min(a, da, x, op_dev_box: dict, unc_boxes: dict, nominal: dict, seed: int 
         low = math.nextafter(1.0 - sup.upper, -math.inf) if math.isfinite(sup.upper) else -math.inf
         cert = Certified(low, 1.0 - worst, sup.boxes, sup.complete)
     return BMin(1.0 - worst, over, constant, certified=cert)
+
+
+def _refine_ratio(fa, fd, states, starts, lo_x, hi_x) -> float:
+    """max |Δa/a| by local maximisation over the region from the best samples (each with
+    its uncertain corner held), as f_max is refined: sampling alone can only
+    under-estimate the supremum. Points where a or Δa is not finite, or a is 0, are left
+    to the samples' checks (the sign test and the finiteness errors above)."""
+    from scipy.optimize import minimize
+
+    best = 0.0
+    for _, i, corner in starts:
+        def objective(z, corner=corner):
+            with np.errstate(all="ignore"):
+                av = float(fa(*z, *corner))
+                dv = float(fd(*z, *corner))
+            if not (np.isfinite(av) and np.isfinite(dv)) or av == 0:
+                return 0.0
+            return -abs(dv / av)
+
+        res = minimize(objective, states[:, i], method="L-BFGS-B",
+                       bounds=list(zip(lo_x, hi_x)))
+        if np.isfinite(res.fun):
+            best = max(best, -float(res.fun))
+    return best
 
 
 @dataclass(frozen=True)

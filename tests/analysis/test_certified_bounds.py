@@ -229,13 +229,15 @@ def test_certified_f_max_alone_keeps_the_sampled_b_min():
 
 SPIKE = REACTOR.replace(
     "  x2: e_k*B*x1*exp(x2/(1 + x2/20)) + log(2 + x2)*e_g*u/(1 + x2)",
-    "  x2: e_g*u*1.2*sqrt(1 + x1)/(1 + 1e8*((x1 - 0.7123)**2 + (x2 - 0.4321)**2))").replace(
+    # a spike of width 1e-6: the samples and the local search from the best of them miss it
+    # (at width 1e-4 the local search climbs it: sampled b_min = 1 - 1.2, as certified)
+    "  x2: e_g*u*1.2*sqrt(1 + x1)/(1 + 1e12*((x1 - 0.7123)**2 + (x2 - 0.4321)**2))").replace(
     "e_g: {nominal: 0.0, range: [-0.25, 0.25]}", "e_g: {nominal: 0.0, range: [0.0, 1.0]}")
 
 
 def test_a_spike_the_samples_miss_makes_the_certified_b_min_an_error(tmp_path, capsys):
     an = analyze(load_model_text(SPIKE))
-    assert an.b_min.value > 0.5                 # 4000 samples do not see the spike
+    assert an.b_min.value > 0.5                 # the sampled search does not see the spike
     assert an.b_min.certified.value <= 1 - 1.2  # the enclosure of every box holding it does
     path = tmp_path / "spike.yaml"
     path.write_text(SPIKE)
