@@ -26,10 +26,10 @@ def to_casadi(expr, symbols: dict, cache: dict | None = None):
     Examples
     --------
     >>> x = sp.Symbol("x")
-    >>> X = ca.SX.sym("x")
-    >>> f = ca.Function("f", [X], [to_casadi(2 * sp.exp(x) + sp.Rational(1, 2), {x: X})])
-    >>> float(f(0.0))
-    2.5
+    >>> to_casadi(sp.besselj(0, x), {x: ca.SX.sym("x")})
+    Traceback (most recent call last):
+    ...
+    smcgen.errors.CodegenError: cannot generate code for besselj in besselj(0, x); the control law uses a function outside the model grammar
     """
     try:
         return sx.to_casadi(expr, symbols, cache)
