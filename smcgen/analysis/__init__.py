@@ -224,7 +224,9 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
         psi = psi_analysis(f, g, x, A, B, zeros, at_op)
     bm = None
     if ss.uncertainty_given and nf is not None:
-        region = dev_boxes if model.region else {}
+        # over the declared region, a state without one held at its operating value: the
+        # box the synthesis takes f_max over (synthesis.adaptive.assemble)
+        region = {xs: dev_boxes[xs] for name, xs in zip(ss.states, x) if name in model.region}
         graphs = isinstance(nf.a, GraphExpr) or isinstance(nf.da, GraphExpr)
         try:                 # the bounds are sampled on the SymPy forms of a and Δa
             bm = compute_b_min(nf.a, nf.da, x, region, unc_boxes, nominal,

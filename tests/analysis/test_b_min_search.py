@@ -33,3 +33,30 @@ def test_b_min_finds_the_supremum(a, da):
 def test_a_zero_at_a_mixed_corner_is_found():
     got = b_min(2 + x1 - x2, e, [x1, x2], BOX, UNC, {e: 0.0})   # a(−1, 1) = 0
     assert got.value == float("-inf")
+
+
+PARTIAL = """smcgen: 1
+name: partial_region
+parameters: {k: 1.0}
+uncertain:
+  e: {nominal: 0.0, range: [-0.5, 0.5]}
+states: {x1: 0.0, x2: 1.0}
+input: {u: 0.0}
+output: x1
+dynamics:
+  x1: -x1 + (1 + x2)*u
+  x2: -k*(x2 - 1)
+uncertainty:
+  x1: e*u
+region:
+  x1: [-1.0, 1.0]
+"""
+
+
+def test_a_state_without_a_region_is_held_at_its_operating_value():
+    # a = 1 + x2 = 2 at x2's operating value: b_min = 1 - 0.5/2 = 0.75, over the same box
+    # as f_max (before, x2 got a ±10 % band here only: 1 - 0.5/1.9)
+    from smcgen.analysis import analyze_model
+    from smcgen.model import load_model_text
+    an = analyze_model(load_model_text(PARTIAL))
+    assert an.b_min.value == pytest.approx(0.75, rel=1e-12)
