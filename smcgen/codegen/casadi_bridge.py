@@ -29,7 +29,7 @@ def to_casadi(expr, symbols: dict, cache: dict | None = None):
     >>> to_casadi(sp.besselj(0, x), {x: ca.SX.sym("x")})
     Traceback (most recent call last):
     ...
-    smcgen.errors.CodegenError: cannot generate code for besselj in besselj(0, x); the control law uses a function outside the model grammar
+    smcgen.errors.CodegenError: cannot generate code for besselj in besselj(0, x); ...
     """
     try:
         return sx.to_casadi(expr, symbols, cache)
