@@ -27,8 +27,9 @@ from pathlib import Path
 from smcgen.errors import BuildError
 from smcgen.ir import GeneratedCode
 
-__all__ = ["BuiltLibrary", "build", "build_runner", "CFLAGS", "find_compiler", "write_sources",
-           "cached_build", "build_lock", "file_sha256", "compile_shared", "atomic_write"]
+__all__ = ["BuiltLibrary", "build", "build_runner", "cached_runner", "CFLAGS", "find_compiler",
+           "write_sources", "cached_build", "build_lock", "file_sha256", "compile_shared",
+           "atomic_write"]
 
 #: Strict flags for the whole translation unit (docs/c-contract.md, Build).
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")
@@ -180,6 +181,22 @@ def build(gen: GeneratedCode, out_dir, compiler: str | None = None) -> BuiltLibr
     return BuiltLibrary(gen.name, lib, out, manifest, False)
 
 
+def cached_runner(out, name: str, model_hash: str) -> Path | None:
+    """``libNAME_sim.so`` in ``out`` when it was built for ``model_hash`` and is unchanged
+    since (its stamp ``NAME_sim.hash`` records the hash and the library's SHA-256), else
+    None: the check :func:`build_runner` makes, for callers that would otherwise generate
+    the runner's sources first."""
+    out = Path(out)
+    stamp = _inside(out, f"{name}_sim.hash")
+    lib = _inside(out, f"lib{name}_sim.so")
+    if not (lib.is_file() and stamp.is_file()):
+        return None
+    try:
+        return lib if stamp.read_text().split() == [model_hash, file_sha256(lib)] else None
+    except OSError:
+        return None
+
+
 def build_runner(built: BuiltLibrary, files: dict, model_hash: str,
                  compiler: str | None = None) -> Path:
     """Build ``libNAME_sim.so`` (runner + controller) next to the controller library.
@@ -191,13 +208,9 @@ def build_runner(built: BuiltLibrary, files: dict, model_hash: str,
     stamp = _inside(out, f"{name}_sim.hash")
     lib = _inside(out, f"lib{name}_sim.so")
     with build_lock(out, f"{name}_sim"):
-        if lib.is_file() and stamp.is_file():
-            try:
-                recorded = stamp.read_text().split()
-                if recorded == [model_hash, file_sha256(lib)]:
-                    return lib
-            except OSError:
-                pass
+        hit = cached_runner(out, name, model_hash)
+        if hit is not None:
+            return hit
         for fname in sorted(files):
             _atomic_write(_inside(out, fname), files[fname])
         digest = _compile_shared(compiler or find_compiler(),

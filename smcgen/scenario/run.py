@@ -232,14 +232,15 @@ def controller_dir(out_dir, name: str, overrides) -> Path:
 
 def compile_runner(model, out_dir, overrides=None):
     """The compiled scenario runner (plant + generated controller in one library)."""
-    from smcgen.runtime.build import build_runner
+    from smcgen.runtime.build import build_runner, cached_runner
     from smcgen.sim.compiled_runner import CompiledMatrixRunner, CompiledRunner
     ctrl = compile(model, out_dir, overrides)
     mh = ctrl.manifest["model_hash"]
-    lib = ctrl.directory / f"lib{model.name}_sim.so"
-    stamp = ctrl.directory / f"{model.name}_sim.hash"
     matrix = model.transfer is not None and len(model.transfer) > 1
-    if not (lib.is_file() and stamp.is_file() and stamp.read_text().strip() == mh):
+    # a runner built for this model hash is used without any symbolic work (the stamp
+    # records the hash and the library's SHA-256)
+    lib = cached_runner(ctrl.directory, model.name, mh)
+    if lib is None:
         from smcgen.codegen.plant import generate_matrix_runner, generate_runner
         from smcgen.runtime.build import cached_build
         from smcgen.scenario.plant import plant_model
