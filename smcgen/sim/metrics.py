@@ -24,7 +24,8 @@ import numpy as np
 
 __all__ = ["metrics", "settled_within", "output_outcome", "Process", "process_metrics",
            "region_exits", "outside_region", "output_settling_time", "started_outside",
-           "whole_process", "verdict", "DIVERGENCE_FACTOR", "SETTLED_DWELL"]
+           "whole_process", "verdict", "DIVERGENCE_FACTOR", "SETTLED_DWELL", "BAND_FLOOR",
+           "band_floor"]
 
 
 def settled_within(t, e, band: float):
@@ -36,13 +37,27 @@ def settled_within(t, e, band: float):
     return None if last == len(t) - 1 else float(t[last + 1])
 
 
+#: The settling band's floor, relative to the output's magnitude (at least 1): a run whose
+#: error never leaves double rounding (nothing happens, or a change with no effect) has
+#: settled, where 2 % of a rounding-level excursion is below the rounding itself.
+BAND_FLOOR = 1e-9
+
+
+def band_floor(res) -> float:
+    """The smallest settling band of a run: :data:`BAND_FLOOR` × max(1, |y|, |r|)."""
+    y, r = np.asarray(res.y, float), np.asarray(res.r, float)
+    mags = [1.0] + [float(np.max(np.abs(a))) for a in (y, r)
+                    if a.size and np.all(np.isfinite(a))]
+    return BAND_FLOOR * max(mags)
+
+
 def metrics(res) -> dict:
     t, e, u = res.t, res.y - res.r, res.u
     step = float(np.max(np.abs(np.diff(res.r)))) if len(res.r) > 1 else 0.0
     ref = step if step > 0 else abs(float(e[0]))
     # a disturbance-only run (no step, no initial error): 2 % of its largest excursion
     peak = float(np.max(np.abs(e))) if len(e) and np.all(np.isfinite(e)) else 0.0
-    band = 0.02 * (ref if ref > 0 else peak) if (ref > 0 or peak > 0) else 1e-12
+    band = max(0.02 * (ref if ref > 0 else peak), band_floor(res))
     direction = np.sign(e[0]) if step == 0 else -np.sign(res.r[-1] - res.r[0])
     over = float(np.max(-direction * e)) if direction != 0 else 0.0
     lo, hi = res.u_limits
@@ -109,7 +124,7 @@ def output_settling_time(res, settling_time):
     if ref == 0:                       # disturbance-only: 2 % of the largest excursion
         ref = float(np.max(np.abs(e)))
     return settled_within(np.asarray(res.t), np.max(np.abs(e), axis=1),
-                          0.02 * max(ref, 1e-12))
+                          max(0.02 * ref, band_floor(res)))
 
 
 @dataclass(frozen=True)
