@@ -24,8 +24,8 @@ import numpy as np
 
 __all__ = ["metrics", "settled_within", "output_outcome", "Process", "process_metrics",
            "region_exits", "outside_region", "output_settling_time", "started_outside",
-           "whole_process", "verdict", "DIVERGENCE_FACTOR", "SETTLED_DWELL", "BAND_FLOOR",
-           "band_floor"]
+           "whole_process", "verdict", "held_measurement", "DIVERGENCE_FACTOR",
+           "SETTLED_DWELL", "BAND_FLOOR", "band_floor"]
 
 
 def settled_within(t, e, band: float):
@@ -263,6 +263,37 @@ def whole_process(res, met: dict, process: Process) -> dict:
             "settled": bool(out_ok and finite and pm["left_region_time"] == 0.0)}
 
 
+def held_measurement(res, process: Process, time_unit: str = "time unit") -> str:
+    """"" or a clause for the verdict: the controller rejected its measurement (status bit
+    1: a measured value, or one computed from it, not finite or outside the controller's
+    window, the region widened by its width on each side) and held its command — from when,
+    for how long, and which states were outside their windows then. A process upset that
+    takes a state out of its window is held as a sensor fault would be (decision 56)."""
+    status = np.asarray(getattr(res, "status", ()), dtype=np.int64).ravel()
+    held = np.nonzero(status & 1)[0] if status.size else np.array([], int)
+    if not held.size:
+        return ""
+    k = int(held[0])
+    t = np.asarray(res.t, float)
+    x = process.trajectory(res) if not process.outputs else None
+    outside = []
+    if x is not None and k < len(x):
+        for j, name in enumerate(process.names):
+            if name not in process.region:
+                continue
+            lo, hi = (float(b) for b in process.region[name])
+            w = hi - lo
+            v = float(x[k, j])
+            if not (math.isfinite(v) and lo - w <= v <= hi + w):
+                outside.append(f"{name} = {v:.6g} outside its window [{lo - w:.6g}, "
+                               f"{hi + w:.6g}]")
+    why = ("; ".join(outside) if outside else
+           "a measured or computed value not finite or outside its window")
+    return (f"the controller rejected its measurement and held its command for "
+            f"{held.size * res.sample_time:.4g} {time_unit} from t = {t[k]:.4g} {time_unit} "
+            f"(status bit 1: {why})")
+
+
 def verdict(res, met: dict, process: Process, time_unit: str = "time unit") -> str:
     """One sentence for people on a run: whether it settled and, when a state left its
     region, which state, when first and by how much (absolute units) -- a run whose output
@@ -282,6 +313,8 @@ def verdict(res, met: dict, process: Process, time_unit: str = "time unit") -> s
                          f"{d['time']:.4g} {time_unit})")
     late = "".join(f"; {n} started outside its region and entered it at t = {te:.4g} "
                    f"{time_unit}" for n, te in started_outside(res, process))
+    held = held_measurement(res, process, time_unit)
+    late += f"; {held}" if held else ""
     if met.get("settled"):
         where = ("no state left its region" if process.region else
                  "a transfer-function model (no states)" if process.outputs else
