@@ -74,7 +74,15 @@ class AnalysisError(SmcgenError):
 
 
 class SynthesisError(SmcgenError):
-    """The chosen scheme cannot be synthesized for this model."""
+    """The chosen scheme cannot be synthesized for this model.
+
+    ``key``: the model-file key the message asks to change (``region``, ``uncertain``),
+    whose line the error is reported at; default the ``controller`` section's.
+    """
+
+    def __init__(self, message: str = "", key: str | None = None) -> None:
+        super().__init__(message)
+        self.key = key
 
 
 class CodegenError(SmcgenError):

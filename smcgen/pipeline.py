@@ -142,7 +142,8 @@ def design(an, overrides=None):
     try:
         return _design(an, overrides)
     except SynthesisError as exc:
-        raise SynthesisError(f"stage synthesis ({an.model.where('controller')}): {exc}") from exc
+        raise SynthesisError(f"stage synthesis ({_where(an.model, exc)}): {exc}",
+                             exc.key) from exc
 
 
 def analysis_json(an) -> dict:
@@ -204,6 +205,15 @@ def model_hash_of_file(path, overrides=None) -> str:
         return _hash(hashlib.sha256(fh.read()).hexdigest(), overrides)
 
 
+def _where(model, exc) -> str:
+    """``file:line`` of the key a synthesis error names (the controller section by
+    default, or when the key has no line of its own)."""
+    key = getattr(exc, "key", None)
+    if key and model.lines.get(key):
+        return model.where(key)
+    return model.where("controller")
+
+
 def synthesize(model_or_analysis, overrides=None):
     """Synthesis stage: the ControllerLaw of the model's scheme."""
     from smcgen.ir import Analysis
@@ -213,7 +223,8 @@ def synthesize(model_or_analysis, overrides=None):
     try:
         return _synth(an, overrides, model_hash(an.model, overrides))
     except SynthesisError as exc:
-        raise SynthesisError(f"stage synthesis ({an.model.where('controller')}): {exc}") from exc
+        raise SynthesisError(f"stage synthesis ({_where(an.model, exc)}): {exc}",
+                             exc.key) from exc
 
 
 def generate(law):

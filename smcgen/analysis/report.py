@@ -237,7 +237,17 @@ def analysis_text(an: Analysis, design: ControllerDesign | None = None) -> str:
             if an.b_min.certified is not None:
                 L.append(f"    guaranteed: {an.b_min.certified.summary('b_min')}")
         L.append("")
-        if an.minimum_phase:
+        bm = an.b_min
+        if an.minimum_phase and bm is not None and not bm.value > 0:
+            why = (f"the input gain a(x) = L_g L_f^(ρ-1) h changes sign over the {bm.over} "
+                   f"({bm.sign_change}), and the sliding law (3.23) divides by it: narrow "
+                   "`region` to where a(x) keeps its sign" if bm.sign_change else
+                   f"b_min = 1 - sup|Δa/a| = {bm.value:.4g} <= 0 over the {bm.over} (3.17): "
+                   "the uncertainty of the input gain is too large; narrow the `uncertain` "
+                   "ranges or `region`")
+            L.append("Verdict: MINIMUM PHASE, but adaptive_smc does NOT apply over this "
+                     f"model's box as it stands: {why}.")
+        elif an.minimum_phase:
             L.append("Verdict: MINIMUM PHASE. The zero dynamics are stable, so input-output "
                      "linearization is internally stable: the ch. 3 scheme adaptive_smc "
                      "(predictor + adaptive sliding mode) applies.")

@@ -343,11 +343,12 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
             f"{b_min_auto.sign_change}; the law (3.23) divides by it, so the scheme does not "
             "apply there: narrow `region` to where a(x) keeps its sign"
             + (", or use nmp_smc, whose zero assignment keeps it" if scheme is SchemeName.SEOM
-               else ""))
+               else ""), key="region")
     if not b_min > 0:
         raise SynthesisError(f"b_min = {b_min:.4g} <= 0: sup|Δa/a| >= 1, the uncertainty of "
                              "the input gain (`uncertain` ranges in the model) is too large "
-                             "for the sliding law (3.17); narrow the ranges or `region`")
+                             "for the sliding law (3.17); narrow the ranges or `region`",
+                             key="uncertain")
     if b_min_auto is not None and b_min > b_min_auto.value + 1e-12:
         notes.append(f"b̂_min = {b_min:g} is larger than the computed 1 - sup|Δa/a| = "
                      f"{b_min_auto.value:.4g} over the {b_min_auto.over}")
