@@ -9,6 +9,7 @@ equilibrium) is checked later by the loader.
 """
 from __future__ import annotations
 
+import difflib
 import math
 import re
 import sys
@@ -195,7 +196,9 @@ def _message(err: jsonschema.ValidationError) -> tuple[str, tuple, bool]:
         extra = [k for k in inst if k not in allowed and not pats]
         key = extra[0] if extra else "?"
         hint = f"allowed keys: {', '.join(allowed)}" if allowed else "remove it"
-        return f"unknown key '{key}'; {hint}", path + (key,), True
+        close = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.75)
+        guess = f" (did you mean '{close[0]}'?)" if close else ""
+        return f"unknown key '{key}'{guess}; {hint}", path + (key,), True
     if v == "required":
         missing = [k for k in err.validator_value if k not in inst]
         return f"missing required key '{missing[0]}'; add it", path, False
@@ -343,8 +346,12 @@ def _located(doc: Document, errors, prefix: tuple = (), own: tuple | None = None
                     "this scenario's overrides")
         # file order; on the same line an unknown key is the likelier cause than a missing one
         prio = 0 if best.validator == "additionalProperties" else 1
-        out.append((loc.line, prio, loc.col, msg, full, loc))
-    return out
+        out.append((loc.line, prio, loc.col, msg, full, loc, best.validator,
+                    prefix + tuple(best.absolute_path)))
+    # a mapping with an unknown key and a missing one: the unknown key is the likelier cause
+    # (a misspelt required key, `horizn`), whatever the lines
+    unknown = {c[7] for c in out if c[6] == "additionalProperties"}
+    return [c[:6] for c in out if not (c[6] == "required" and c[7] in unknown)]
 
 
 def validate_structure(doc: Document) -> None:

@@ -35,6 +35,10 @@ CASES = [
     ("python_tag", BASE + "title: !!python/object/apply:os.system ['touch {canary}']\n", 12,
      "tag 'tag:yaml.org,2002:python/object/apply:os.system' is not allowed"),
     ("unknown_key", BASE + "sampel_time: 0.1\n", 12, "unknown key 'sampel_time'"),
+    # a misspelt required key: the unknown key is named (with the likely one), not the
+    # missing one on the mapping's first line (new-user trial)
+    ("misspelt_required_key", BASE + "scenarios:\n  s1:\n    title: t\n    horizn: 5\n", 15,
+     "unknown key 'horizn' (did you mean 'horizon'?)"),
     ("unknown_nested_key", BASE + "uncertain:\n  e: {nominal: 1, rang: [0, 2]}\n", 13,
      "unknown key 'rang'"),
     ("non_affine_input", BASE.replace("h: -k*h + q", "h: -k*h + q**2"), 11,
