@@ -35,6 +35,7 @@ from smcgen.ir import Analysis, ControllerLaw, ExprFunction, RK4Function, StateF
 from smcgen.schemes import SchemeName, get_scheme
 from smcgen.settings import AUTO, AdaptiveSettings, controller_section
 from smcgen.synthesis.defaults import (
+    SPEED_UP,
     boundary_layer,
     integral_rate,
     noise_gain,
@@ -216,8 +217,20 @@ def surface(an: Analysis, settings, rho: int) -> Surface:
     predictor, prule, pnotes = _predictor(an, settings, sc)
     # the loop's delay is the process's whether or not a predictor compensates it
     theta = max(predictor["delay"] if predictor is not None else 0.0, model.delay)
-    lam, lam_rule = surface_rate(time_scales(an, theta, ts))
+    scales = time_scales(an, theta, ts)
+    lam, lam_rule = surface_rate(scales)
     rules = {"lambda": lam_rule}
+    if (settings.sliding is None and scales.unstable
+            and lam < SPEED_UP * scales.unstable_pole * (1 - 1e-9)):
+        # the caps (delay, sampling) keep λ below what an unstable pole asks for
+        pnotes = (*pnotes, f"the surface rate λ = {lam:.4g} 1/{model.time_unit} is capped "
+                  f"({lam_rule.split(', capped at ')[-1]}) at "
+                  f"{lam / scales.unstable_pole:.2g} × the unstable pole "
+                  f"{scales.unstable_pole:.4g}: "
+                  + ("slower than the instability, the loop cannot hold the operating point "
+                     "robustly" if lam <= scales.unstable_pole else
+                     f"the rule asks for {SPEED_UP:g} ×, and the margin is thin")
+                  + "; lower sample_time (or the delay)")
     if prule:
         rules["predictor"] = prule
     integral = settings.integral
