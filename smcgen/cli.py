@@ -409,6 +409,16 @@ def _analyze(args) -> int:
                     sys.stdout.write(f"  {k}: {rule}\n")
             for text in law_notes:
                 sys.stdout.write(f"Design note: {text}\n")
+            failed = settings.get("assumption_warnings") or []
+            if failed:
+                # the verdict above is about the process; these are about this design of it
+                scheme = settings.get("scheme") or (an.controller or {}).get("scheme")
+                sys.stdout.write(f"WARNING: the {scheme} design rests on "
+                                 f"{len(failed)} assumption(s) that do not hold for this "
+                                 "model; the verdict above is about the process, not this "
+                                 "design: check it with simulate and montecarlo before use:\n")
+                for text in failed:
+                    sys.stdout.write(f"  - {text}\n")
         if note:
             sys.stdout.write(f"Note: {note}\n")
     return 0
@@ -469,12 +479,21 @@ def _simulate(args) -> int:
     if args.json:
         sys.stdout.write(json.dumps(rep["json"], indent=2, allow_nan=False) + "\n")
         return 0
-    head = f"{'scenario':24s}" + "".join(f"{k:>15s}" for k in METRIC_KEYS) + "  flags"
+    rows = [name for name in results] + [
+        "  vs " + label for _, _, st in results.values() for label in st.get("baselines") or {}]
+    width = max([24] + [len(r) + 1 for r in rows])
+    head = f"{'scenario':{width}s}" + "".join(f"{k:>15s}" for k in METRIC_KEYS) + "  flags"
     print(head)
-    for name, (_, met, _) in results.items():
-        cells = "".join(f"{'—' if met[k] is None else format(met[k], '.4g'):>15s}"
-                        for k in METRIC_KEYS)
-        print(f"{name:24s}{cells}  {met['status_flags']}")
+
+    def cells(met):
+        return "".join(f"{'—' if met.get(k) is None else format(met[k], '.4g'):>15s}"
+                       for k in METRIC_KEYS)
+
+    for name, (_, met, settings) in results.items():
+        print(f"{name:{width}s}{cells(met)}  {met['status_flags']}")
+        # the scenario's compare: baselines, on the same plant (status bits: their own)
+        for label, (_, bmet) in (settings.get("baselines") or {}).items():
+            print(f"{'  vs ' + label:{width}s}{cells(bmet)}")
     # a failed assumption of the design is the same in every scenario that runs it: once
     shared: dict = {}
     for name, (_, _, settings) in results.items():
