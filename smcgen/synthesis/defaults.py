@@ -208,12 +208,17 @@ def boundary_layer(lam: float, rho: int, span: float, f_max: float, b_min: float
     # at least half the target gain is left to the switching term: with k̂(0) close to
     # (or above) the noise gain the layer stays finite and the rule says so
     room = max(target - k0, 0.5 * target)
+    gain = f"K = {target:.4g}: {why}"
     if target - k0 < 0.5 * target:
-        why += f" (k̂(0) = {k0:.4g} takes most of it: K − k̂(0) set to K/2)"
+        # the layer's gain is then k̂(0) + K/2, above the target: say so, with the number
+        would = why.replace("sensor_noise moves", "sensor_noise would move")
+        gain = (f"K = k̂(0) + K_t/2 = {k0 + room:.4g}, above the target K_t = {target:.4g} "
+                f"at which {would}: k̂(0) = {k0:.4g} takes most of K_t, so K − k̂(0) is set "
+                "to K_t/2")
     sampled = f_max / (b_min * room) if room > 0 else math.inf
     if sampled > steady:
         return sampled, (f"β = f_max/(b_min (K − k̂(0))) = {sampled:.4g} with the layer's gain "
-                         f"K = {target:.4g}: {why}")
+                         f"{gain}")
     return steady, (f"β = {STEADY_FRACTION:g} × output span {span:.4g} × λ^(ρ−1) = "
                     f"{steady:.4g}")
 
