@@ -35,7 +35,7 @@ from smcgen.budgets import BudgetExceeded
 
 __all__ = ["Undecidable", "vanishes", "to_float", "sample_point", "ExprSize",
            "expression_size", "expansion_size", "bounded_expand", "check_exponents",
-           "check_derived_size", "float_value", "numeric_function", "short_str"]
+           "check_derived_size", "float_value", "numeric_function", "short_str", "readable"]
 
 _PREC = 30
 _STABLE = 1e-20
@@ -454,6 +454,38 @@ def vanishes(expr: sp.Expr, boxes: Mapping[sp.Symbol, tuple] | None = None,
                           f"MAX_EXPANDED_TERMS = {budgets.MAX_EXPANDED_TERMS})")
     raise Undecidable(f"{short_str(expr)} is zero at every test point but does not simplify "
                       "to zero")
+
+
+def readable(expr, max_q: int = 1000):
+    """``expr`` with long exact rationals (the deviation offsets, 249991431/500000000) as
+    8-digit floats: those with a denominator over ``max_q`` or a numerator over
+    1000 ``max_q``; small ones (1/10, 99/23) stay exact. For display only. Above the
+    default ``max_q`` the arguments of functions are left alone (a float there is evaluated:
+    exp(8860/10443) would become a number).
+
+    >>> x = sp.Symbol("x")
+    >>> readable(x / 10 + sp.Rational(249991431, 500000000))
+    x/10 + 0.49998286
+    """
+    expr = sp.sympify(expr)
+    big = {r: sp.Float(r, 8) for r in _rationals(expr, functions=max_q <= 1000)
+           if not r.is_Integer and (abs(r.q) > max_q or abs(r.p) > 1000 * max_q)}
+    return expr.xreplace(big) if big else expr
+
+
+def _rationals(expr, functions: bool) -> set:
+    """The Rational atoms of ``expr``; without ``functions``, not those inside a function's
+    arguments (a float there is evaluated, and exp(−E/(R T)) would become one number)."""
+    if functions:
+        return expr.atoms(sp.Rational)
+    out, stack = set(), [expr]
+    while stack:
+        e = stack.pop()
+        if isinstance(e, sp.Rational):
+            out.add(e)
+        elif not isinstance(e, sp.Function):
+            stack.extend(e.args)
+    return out
 
 
 def short_str(expr, limit: int = 200) -> str:

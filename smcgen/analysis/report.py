@@ -16,6 +16,7 @@ import numpy as np
 
 from smcgen.analysis.setpoints import sweep_json
 from smcgen.ir import Analysis, ControllerDesign, ProcessKind, thaw
+from smcgen.symbolic import readable
 
 __all__ = ["analysis_json", "analysis_text"]
 
@@ -156,6 +157,14 @@ def _poly(coeffs) -> str:
     return " ".join(terms).lstrip("+") or "0"
 
 
+def _shown(e) -> str:
+    """An expression for the text report: a graph member's summary, else SymPy's string
+    with the long rationals of the deviation offsets (denominators over 10⁶) as 8-digit
+    floats (:func:`smcgen.symbolic.readable`); the model's own fractions stay exact."""
+    from smcgen.analysis.graph import GraphExpr
+    return str(e) if isinstance(e, GraphExpr) else str(readable(e, max_q=10**6))
+
+
 def _stability_verdict(an) -> list:
     """The open-loop stability part of the verdict: which predictor, and why."""
     poles = [complex(p) for p in an.linearization.poles]
@@ -221,11 +230,13 @@ def analysis_text(an: Analysis, design: ControllerDesign | None = None) -> str:
         nf = an.normal_form
         if nf is not None:
             L.append("")
-            L.append(f"Normal form: ξ = ({', '.join(str(e) for e in nf.xi)}), "
-                     f"η = ({', '.join(str(e) for e in nf.eta)}) [{nf.eta_source}]")
+            # long exact rationals (the deviation offsets) as 8-digit floats, for people;
+            # the JSON keeps the exact forms
+            L.append(f"Normal form: ξ = ({', '.join(_shown(e) for e in nf.xi)}), "
+                     f"η = ({', '.join(_shown(e) for e in nf.eta)}) [{nf.eta_source}]")
             if nf.zero_dynamics is not None:
                 for s, q in zip(nf.eta_symbols, nf.zero_dynamics):
-                    L.append(f"  zero dynamics: d{s}/dt = {q}")
+                    L.append(f"  zero dynamics: d{s}/dt = {_shown(q)}")
             if len(nf.zd_eigenvalues):
                 stable = all(np.real(e) < 0 for e in nf.zd_eigenvalues)
                 L.append(f"  zero-dynamics eigenvalues: "

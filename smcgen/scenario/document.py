@@ -22,6 +22,8 @@ from html.entities import html5
 import sympy as sp
 from sympy.printing.mathml import mathml
 
+from smcgen.symbolic import readable
+
 __all__ = ["Document", "Math", "MAX_OPS", "MATHML_CORE", "fmt_value", "mathml_core", "readable"]
 
 #: Largest expression (``sympy.count_ops``) typeset; larger ones are summarized.
@@ -113,15 +115,6 @@ class Math:
         rhs = "" if self.rhs is None else sp.latex(readable(self.rhs))
         body = f"{lhs} = {rhs}" if lhs and rhs else (lhs or rhs)
         return f"$$\n{body}\n$$" if display else f"${body}$"
-
-
-def readable(expr):
-    """``expr`` with long exact rationals (the deviation offsets, 249991431/500000000) as
-    8-digit floats; small ones (1/10, 99/23) stay exact."""
-    expr = sp.sympify(expr)
-    big = {r: sp.Float(r, 8) for r in expr.atoms(sp.Rational)
-           if not r.is_Integer and (abs(r.q) > 1000 or abs(r.p) > 10**6)}
-    return expr.xreplace(big) if big else expr
 
 
 def fmt_value(v) -> str:
