@@ -45,7 +45,7 @@ from smcgen.analysis.linear import (
 from smcgen.analysis.lti import affine_model
 from smcgen.analysis.normal_form import normal_form
 from smcgen.analysis.seom import PsiAnalysis, psi_analysis
-from smcgen.analysis.setpoints import setpoint_sweep
+from smcgen.analysis.setpoints import setpoint_sweep, unholdable_corners
 from smcgen.analysis.steady import refine_steady_state
 from smcgen.analysis.tf import analyze_matrix, analyze_tf, optimal_sliding_coefficients
 from smcgen.budgets import BudgetExceeded
@@ -248,6 +248,8 @@ def _analyze_state_space(model: ProcessModel) -> Analysis:
     sweep = setpoint_sweep(model, f, g, h, x)
     if sweep is not None and sweep.changes:
         notes.append(sweep.summary())
+    if ss.uncertainty_given and affine is None:
+        notes.extend(unholdable_corners(model, f, g, df, dg, h, x))
     # a non-minimum-phase output: nmp_smc holds the auxiliary output for all time (the
     # thesis's seom_smc reaches its singular time t*, docs/method.md)
     rec = "adaptive_smc" if mp else "nmp_smc"

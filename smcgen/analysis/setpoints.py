@@ -24,7 +24,8 @@ from scipy.linalg import eigvals
 from smcgen import budgets
 from smcgen.symbolic import numeric_function
 
-__all__ = ["SetpointSweep", "SetpointPoint", "setpoint_sweep", "sweep_json", "SETPOINT_POINTS"]
+__all__ = ["SetpointSweep", "SetpointPoint", "setpoint_sweep", "sweep_json", "SETPOINT_POINTS",
+           "unholdable_corners"]
 
 #: Setpoints checked over the declared range (the operating value and both ends included).
 SETPOINT_POINTS = 11
@@ -195,6 +196,59 @@ def setpoint_sweep(model, f, g, h, x) -> SetpointSweep | None:
         points.append(SetpointPoint(t, True, xs, uv, zs,
                                     all(zz.real < 0 for zz in zs), in_region, input_ok))
     return SetpointSweep(float(lo), float(hi), tuple(points))
+
+
+def unholdable_corners(model, f, g, df, dg, h, x) -> list[str]:
+    """The corners of the uncertain box where no input inside ``input_limits`` holds the
+    output at its operating value: one line each (the corner, the input it needs or that
+    no equilibrium was found), for the analysis notes.
+
+    At each corner θ (at most ``budgets.MAX_UNCERTAIN_CORNERS``) the equilibrium of the
+    uncertain plant f + Δf(θ) + (g + Δg(θ)) u = 0 with h(x) = h(x_op) is followed from the
+    nominal one by damped Newton steps as θ moves from its nominal value in four steps (the
+    setpoint sweep's solver). A controller, any controller, cannot hold the output there
+    without leaving the input limits: a sliding law that saturates, and Monte-Carlo draws
+    near that corner that do not settle, are then the plant's limit, not the design's.
+    """
+    from itertools import product
+    lim = model.input_limits
+    if lim is None or not model.uncertain:
+        return []
+    syms = [model.symbols[k] for k in model.uncertain]
+    boxes = [(p.low, p.high) for p in model.uncertain.values()]
+    nominal = [float(p.nominal) for p in model.uncertain.values()]
+    if 2 ** len(syms) > budgets.MAX_UNCERTAIN_CORNERS:
+        return []
+    n = len(x)
+    u = sp.Symbol("u_hold", real=True)
+    z = list(x) + [u]
+    rhs = [fi + dfi + (gi + dgi) * u for fi, gi, dfi, dgi in zip(f, g, df, dg)]
+    eqs = sp.Matrix(rhs + [h])
+    F_ = numeric_function([z, syms], eqs)
+    J_ = numeric_function([z, syms], eqs.jacobian(sp.Matrix(z)))
+    ss = model.state_space
+    u_op = float(ss.operating_point[ss.input])
+    out = []
+    for corner in product(*boxes):
+        zc: np.ndarray | None = np.zeros(n + 1)
+        for step in (0.25, 0.5, 0.75, 1.0):
+            th = [a + step * (c - a) for a, c in zip(nominal, corner)]
+            if zc is None:
+                break
+            zc = _newton(lambda zv, _r, th=th: F_(list(zv), th),
+                         lambda zv, _r, th=th: J_(list(zv), th), zc, 0.0)
+        where = ", ".join(f"{k} = {v:.6g}" for k, v in zip(model.uncertain, corner))
+        if zc is None:
+            out.append(f"at the uncertain corner {where} no equilibrium holding the output "
+                       "at its operating value was found")
+            continue
+        uv = u_op + float(zc[n])
+        if not (u_op + lim[0] - 1e-12 <= uv <= u_op + lim[1] + 1e-12):
+            out.append(f"at the uncertain corner {where} holding the output at its "
+                       f"operating value needs the input {ss.input} = {uv:.6g}, outside its "
+                       f"limits [{u_op + lim[0]:.6g}, {u_op + lim[1]:.6g}]: no controller "
+                       "holds it there")
+    return out
 
 
 def sweep_json(sw: SetpointSweep) -> dict:
