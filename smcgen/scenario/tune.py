@@ -3,7 +3,10 @@
 In: a :class:`~smcgen.ir.ProcessModel`, a scenario and a :class:`TuneSpec`. Out:
 :class:`TuneResult` — the tuned settings (only the keys changed, as a ``controller:``
 override), the search history, and the untuned and tuned designs on the tuning draws, on the
-selection's validation draws and on fresh draws (out of sample);
+selection's validation draws and on fresh draws (out of sample), each tunable's untuned value
+as the synthesis resolves it and tuned value as the written file gives it
+(:func:`reported_tunables`), and with ``sensor_noise`` both designs' command-noise estimate
+(:func:`command_noise`);
 :func:`~smcgen.model.rewrite.tuned_model_text` writes them into the model file's own text,
 :func:`~smcgen.sim.tune_report.write_tune_report` the report (docs/tuning.md, Automatic
 tuning).
@@ -58,9 +61,10 @@ from __future__ import annotations
 import inspect
 import json
 import math
+import re
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -76,8 +80,8 @@ from smcgen.sim.tune_report import tune_json, write_tune_report
 
 __all__ = ["TuneSpec", "TuneResult", "tune", "evaluate", "active_tunables",
            "candidate_overrides", "tuned_model_text", "write_tune_report", "tune_json",
-           "choose_validated", "IAE_CAP", "SETTLED_PENALTY", "TV_FACTOR", "VALIDATED",
-           "VALIDATION_FACTOR"]
+           "choose_validated", "reported_tunables", "command_noise", "IAE_CAP",
+           "SETTLED_PENALTY", "TV_FACTOR", "VALIDATED", "VALIDATION_FACTOR"]
 
 #: IAE of a draw is capped at this multiple of the untuned median IAE (and NaN -> the cap).
 IAE_CAP = 10.0
@@ -151,6 +155,7 @@ class TuneResult:
     validation: dict              # {seed, candidates, before, after} of the selection draws
     constraints: dict
     ensembles: dict = field(default_factory=dict)   # (before|after, in|out) -> MonteCarloResult
+    command_noise: dict | None = None   # {untuned, tuned, ratio, warning}: with sensor_noise
 
 
 # -- settings -------------------------------------------------------------------------------
@@ -180,15 +185,26 @@ def _positive_numbers(v) -> bool:
                               and math.isfinite(x) and x > 0 for x in vals)
 
 
-def _surface(resolved: dict):
-    """The resolved surface as ``(polynomial, integral)``, or None: the polynomial is
-    (c_0, c_1, ..., c_rho) with integral action, (c_1, ..., c_deg) without."""
+class _Roots(NamedTuple):
+    """The untuned value of a ``roots`` tunable: the resolved surface polynomial, (c_0, c_1,
+    ..., c_rho) with integral action, (c_1, ..., c_deg) without, and how the tuned file
+    writes c_0: as ``integral.c0`` when the model gives c_0 itself, else as
+    ``integral.gain`` = c_0/c_1 (the synthesis's c_0 = λ_I c_1 for a written surface)."""
+
+    poly: list
+    integral: bool
+    c0_written: bool = False
+
+
+def _surface(resolved: dict, c0_written: bool = False) -> _Roots | None:
+    """The resolved surface as a :class:`_Roots`, or None."""
     c = _get(resolved, "sliding.c")
     if not isinstance(c, list) or not _positive_numbers(c):
         return None
     c0 = _get(resolved, "integral.c0")
     integral = isinstance(c0, (int, float)) and c0 > 0
-    return ([float(c0)] if integral else []) + [float(v) for v in c], integral
+    return _Roots(([float(c0)] if integral else []) + [float(v) for v in c], integral,
+                  integral and c0_written)
 
 
 def active_tunables(scheme, resolved: dict, section: dict, scenario_overrides: dict):
@@ -199,7 +215,7 @@ def active_tunables(scheme, resolved: dict, section: dict, scenario_overrides: d
     controller section and ``scenario_overrides`` the scenario's own ``controller:``. A
     tunable the scenario overrides would not reach the scenario's controller; one that is
     off or 0 has no scale to search around. The untuned value of a ``roots`` tunable is
-    the pair of :func:`_surface`.
+    the :class:`_Roots` of the resolved surface.
     """
     active, skipped = [], []
     for tun in scheme.tunables:
@@ -207,8 +223,8 @@ def active_tunables(scheme, resolved: dict, section: dict, scenario_overrides: d
         if head in scenario_overrides:
             skipped.append({"path": tun.path, "reason": "the scenario's controller: sets it"})
         elif tun.rule == "roots":
-            surface = _surface(resolved)
-            if surface is None or len(surface[0]) - surface[1] < 2:
+            surface = _surface(resolved, "c0" in (section.get("integral") or {}))
+            if surface is None or len(surface.poly) - surface.integral < 2:
                 # relative degree 1: δ = e (+ c_0 σ), whose only root is integral.gain's
                 skipped.append({"path": tun.path, "reason": "no surface root to move "
                                 "(relative degree 1; the integral root is integral.gain)"})
@@ -235,16 +251,20 @@ def candidate_overrides(active, factors) -> dict:
     """The ``controller:`` keys of the candidate with factors a (rounded to 6 digits).
 
     A ``roots`` tunable writes ``sliding.c``; with integral action also ``integral.gain`` =
-    c_0/c_1 of the scaled polynomial (times the ``integral.gain`` factor), which the
-    synthesis turns back into c_0 = λ_I c_1 for a written surface (docs/tuning.md).
+    c_0/c_1 of the scaled polynomial (c_0 times the ``integral.gain`` factor), which the
+    synthesis turns back into c_0 = λ_I c_1 for a written surface (docs/tuning.md), or
+    ``integral.c0`` itself when the model writes c_0 (which would win over a gain).
 
     Examples
     --------
     >>> from smcgen.schemes import Tunable
-    >>> act = [(Tunable("sliding.c", "roots"), ([0.5, 1.5, 1.0], True)),
+    >>> act = [(Tunable("sliding.c", "roots"), _Roots([0.5, 1.5, 1.0], True)),
     ...        (Tunable("beta"), 0.05)]
     >>> candidate_overrides(act, [2.0, 0.5])
     {'sliding': {'c': [3.0, 1.0]}, 'integral': {'gain': 0.666667}, 'beta': 0.025}
+    >>> candidate_overrides([(Tunable("sliding.c", "roots"), _Roots([0.5, 1.5, 1.0], True,
+    ...                                                            True))], [2.0])
+    {'sliding': {'c': [3.0, 1.0]}, 'integral': {'c0': 2.0}}
     """
     out: dict = {}
     scale_i = 1.0
@@ -255,13 +275,15 @@ def candidate_overrides(active, factors) -> dict:
     for (tun, base), a in zip(active, factors):
         a = float(a)
         if tun.rule == "roots":
-            poly, integral = base
-            deg = len(poly) - 1
-            poly = [p * a ** (deg - i) for i, p in enumerate(poly)]
-            if integral:
+            deg = len(base.poly) - 1
+            poly = [p * a ** (deg - i) for i, p in enumerate(base.poly)]
+            if base.integral:
                 c = [_round(v) for v in poly[1:]]
                 out["sliding"] = {"c": c}
-                _set(out, "integral.gain", _round(poly[0] * scale_i / c[0]))
+                if base.c0_written:
+                    _set(out, "integral.c0", _round(poly[0] * scale_i))
+                else:
+                    _set(out, "integral.gain", _round(poly[0] * scale_i / c[0]))
             else:
                 out["sliding"] = {"c": [_round(v) for v in poly]}
         elif tun.path == "integral.gain" and surface:
@@ -394,6 +416,112 @@ def choose_validated(ref: dict, scored) -> tuple[int | None, list]:
     return pick, verdicts
 
 
+def reported_tunables(active, factors, over: dict, changed: bool) -> list:
+    """The report's row of each tunable: ``untuned`` as the synthesis resolves it (the value
+    ``smcgen analyze`` gives, written or derived), ``tuned`` as the written file gives it,
+    ``factor`` their ratio (for a ``roots`` tunable or a list: the search factor, the scale
+    of every root or element), ``search_factor`` the simplex's a, and a ``note`` where the
+    two factors differ.
+
+    ``integral.gain`` with a tuned surface is written as c_0/c_1 of the scaled polynomial
+    (:func:`candidate_overrides`), so its ratio is the roots' factor times its own, times
+    c_0/(c_1 λ_I) of the untuned surface when that surface was derived ((s + λ)^{ρ−1}
+    (s + λ_I) has c_0/c_1 = λ_I λ^{ρ−1}/c_1, not λ_I). Unchanged (``changed`` false: the
+    untuned design kept), tuned = untuned and every factor is 1.
+
+    Examples
+    --------
+    >>> from smcgen.schemes import Tunable
+    >>> lam, lam_i = 0.2, 0.05      # (s + λ)(s + λ_I) = s² + 0.25 s + 0.01
+    >>> act = [(Tunable("sliding.c", "roots"), _Roots([lam * lam_i, lam + lam_i, 1.0], True)),
+    ...        (Tunable("integral.gain"), lam_i)]
+    >>> over = candidate_overrides(act, [2.0, 1.5])
+    >>> rows = reported_tunables(act, [2.0, 1.5], over, True)
+    >>> [(r["untuned"], r["tuned"], round(r["factor"], 4)) for r in rows]
+    [([0.25, 1.0], [0.5, 1.0], 2.0), (0.05, 0.12, 2.4)]
+    """
+    rows = []
+    roots = next(((base, float(a)) for (t, base), a in zip(active, factors)
+                  if t.rule == "roots"), None)
+    for (tun, base), a in zip(active, factors):
+        a = float(a) if changed else 1.0
+        if tun.rule == "roots":
+            untuned = [_round(v) for v in base.poly[int(base.integral):]]
+        elif isinstance(base, list):
+            untuned = [_round(v) for v in base]
+        else:
+            untuned = _round(base)
+        tuned = _get(over, tun.path) if changed else untuned
+        scalar = not isinstance(untuned, list) and tun.rule != "roots"
+        factor = tuned / untuned if scalar else a
+        note = None
+        if (changed and tun.path == "integral.gain" and roots is not None
+                and roots[0].integral and not roots[0].c0_written):
+            poly, a_r = roots[0].poly, roots[1]
+            form = poly[0] / poly[1] / base          # c_0/c_1 of the untuned surface, / λ_I
+            scaled = [p * a_r ** (len(poly) - 1 - i) for i, p in enumerate(poly)]
+            scaled[0] *= a
+            slow = [min(abs(r) for r in np.roots(p[::-1])) for p in (poly, scaled)]
+            note = ("written with sliding.c, integral.gain is c_0/c_1 of the tuned surface "
+                    "(c_0 = λ_I c_1); its factor is "
+                    + (f"×{form:.4g} from that form (the derived untuned surface has c_0/c_1 "
+                       f"= {_round(poly[0] / poly[1]):g}, its root at −λ_I) "
+                       if abs(form - 1) > 1e-6 else "")
+                    + f"×{a_r:.4g} the roots ×{a:.4g} its own search factor; the surface's "
+                    f"slowest root moves from −{slow[0]:.4g} to −{slow[1]:.4g}")
+        rows.append({"path": tun.path, "rule": tun.rule, "bounds": [tun.low, tun.high],
+                     "untuned": untuned, "tuned": tuned, "factor": float(factor),
+                     "search_factor": a, "note": note})
+    return rows
+
+
+#: The synthesis's note on the command's noise (smcgen.synthesis.adaptive._command_noise).
+_SIGMA_U = re.compile(r"σ_u = (\S+) \(linear estimate at the operating point\), (\S+) % of "
+                      r"the half input range")
+
+
+def _noise_estimate(law) -> dict | None:
+    """``{sigma_u, share, chatters}`` from the law's design note on the command's noise (σ_u
+    in input units, share of the half input range, and whether the synthesis counts it
+    among its failed assumptions: "it will chatter"), or None when the law has none."""
+    from smcgen.ir import thaw
+    warnings = thaw(law.settings).get("assumption_warnings") or []
+    for text in law.notes:
+        m = _SIGMA_U.search(text)
+        if m:
+            return {"sigma_u": float(m[1]), "share": float(m[2]) / 100.0,
+                    "chatters": text in warnings, "note": text}
+    return None
+
+
+def command_noise(untuned_law, tuned_law, scenario: str) -> dict | None:
+    """The command-noise estimate σ_u of both designs with the model's ``sensor_noise``:
+    ``{untuned, tuned, ratio, warning}`` (each design's :func:`_noise_estimate`), or None
+    when the scheme gives no estimate.
+
+    ``warning`` (else None) when the tuned design is above the synthesis's chatter threshold
+    with a larger σ_u than the untuned one: it crosses the threshold, or it makes a design
+    that already chattered chatter more. The objective does not weigh it: it is measured on
+    ``scenario``, which need not have any measurement noise.
+    """
+    before, after = _noise_estimate(untuned_law), _noise_estimate(tuned_law)
+    if before is None or after is None:
+        return None
+    ratio = after["sigma_u"] / before["sigma_u"] if before["sigma_u"] > 0 else None
+    warning = None
+    if after["chatters"] and after["sigma_u"] > before["sigma_u"]:
+        what = ("crosses the chatter threshold the untuned design is below"
+                if not before["chatters"] else
+                f"chatters more than the untuned design (×{ratio:.3g})")
+        warning = (f"the tuned design amplifies the declared sensor_noise into a command noise "
+                   f"σ_u = {after['sigma_u']:.3g}, {100 * after['share']:.3g} % of the half "
+                   f"input range (untuned {100 * before['share']:.3g} %): it {what}. The "
+                   f"tuning scored scenario '{scenario}' only: run a scenario with "
+                   "measurement noise on the tuned file, widen beta, or keep the untuned "
+                   "design")
+    return {"untuned": before, "tuned": after, "ratio": ratio, "warning": warning}
+
+
 class _Budget(Exception):
     """The evaluation budget is spent (ends the simplex search)."""
 
@@ -445,7 +573,8 @@ def tune(model, scenario: str | None = None, spec: TuneSpec | None = None, out_d
     sc_over = thaw(model.scenarios[name].get("controller") or {})
     section = controller_section(model.controller, sc_over)
     scheme = get_scheme(section.get("scheme"))
-    resolved = thaw(synthesize(model, sc_over or None).settings)
+    law0 = synthesize(model, sc_over or None)
+    resolved = thaw(law0.settings)
     active, skipped = active_tunables(scheme, resolved, thaw(model.controller), sc_over)
     if not active:
         raise ModelError(f"nothing to tune: {scheme.name.value} on scenario '{name}' has no "
@@ -528,12 +657,7 @@ def tune(model, scenario: str | None = None, spec: TuneSpec | None = None, out_d
         chosen, chosen_val = history[pick], dict(scored)[pick]
         val_best = chosen["validation"]["objective"]
     over = chosen["overrides"]
-    tunables = []
-    written0 = candidate_overrides(active, np.ones(len(active)))   # the untuned, as written
-    for (tun, _), a in zip(active, chosen["factors"]):
-        untuned = _get(written0, tun.path)
-        tunables.append({"path": tun.path, "rule": tun.rule, "bounds": [tun.low, tun.high],
-                         "untuned": untuned, "tuned": _get(over, tun.path), "factor": a})
+    tunables = reported_tunables(active, chosen["factors"], over, chosen["evaluation"] != 0)
     after_in = ensembles[chosen["evaluation"]]
     check = spec.mc(spec.out_of_sample_seed)
     before_out = evaluate(model, name, {}, check, out_dir, **run)
@@ -542,6 +666,11 @@ def tune(model, scenario: str | None = None, spec: TuneSpec | None = None, out_d
     if chosen["evaluation"] == 0:
         over = {}
     after = {"objective": chosen["objective"], **_outcome(after_in, cap)}
+    noise = None
+    if model.sensor_noise:
+        from smcgen.settings import merge_settings
+        law1 = synthesize(model, merge_settings(over, sc_over, keep_null=True)) if over else law0
+        noise = command_noise(law0, law1, name)
     return TuneResult(
         model=model.name, source=model.source, scenario=name, scheme=scheme.name.value,
         time_unit=model.time_unit, spec=spec, tunables=tuple(tunables), skipped=tuple(skipped),
@@ -556,4 +685,5 @@ def tune(model, scenario: str | None = None, spec: TuneSpec | None = None, out_d
                      "tv_u_median_max": TV_FACTOR * (ref["tv_u_median"] or 0.0),
                      "iae_cap": cap},
         ensembles={("before", "in"): base, ("after", "in"): after_in,
-                   ("before", "out"): before_out, ("after", "out"): after_out})
+                   ("before", "out"): before_out, ("after", "out"): after_out},
+        command_noise=noise)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["tune_json", "tune_markdown", "write_tune_report"]
+__all__ = ["tune_json", "tune_markdown", "tune_text", "write_tune_report"]
 
 
 def tune_json(res, tuned_file=None) -> dict:
@@ -35,6 +35,7 @@ def tune_json(res, tuned_file=None) -> dict:
         "validation": res.validation,
         "check": {"seed": s.out_of_sample_seed, "before": res.check_before,
                   "after": res.check_after},
+        "command_noise": res.command_noise,
         "history": [{k: v for k, v in h.items()} for h in res.history],
     }
 
@@ -62,12 +63,22 @@ def tune_markdown(res, tuned_file=None) -> str:
     if tuned_file is not None:
         lines += [f"Tuned model: `{tuned_file}`" + ("" if res.overrides else
                   " (unchanged: no feasible candidate beat the untuned design)"), ""]
-    lines += ["| setting | rule | bounds | untuned | tuned | factor |", "|---|---|---|---|---|---|"]
+    lines += ["| setting | rule | bounds | untuned | tuned | factor | search factor |",
+              "|---|---|---|---|---|---|---|"]
     for t in res.tunables:
         lines.append(f"| `{t['path']}` | {t['rule']} | ×{t['bounds'][0]:g}–{t['bounds'][1]:g} | "
-                     f"{t['untuned']} | {t['tuned']} | {t['factor']:.4g} |")
+                     f"{t['untuned']} | {t['tuned']} | {t['factor']:.4g} | "
+                     f"{t.get('search_factor', t['factor']):.4g} |")
     for sk in res.skipped:
-        lines.append(f"| `{sk['path']}` | not tuned: {sk['reason']} | | | | |")
+        lines.append(f"| `{sk['path']}` | not tuned: {sk['reason']} | | | | | |")
+    lines += ["", "Untuned: as `smcgen analyze` resolves it (written or derived); tuned: as the "
+              "tuned file writes it; factor: their ratio (of the roots, for `sliding.c`); "
+              "search factor: the optimizer's."]
+    for t in res.tunables:
+        if t.get("note"):
+            lines += ["", f"`{t['path']}`: {t['note']}."]
+    for line in _noise_lines(res):
+        lines += ["", line]
     lines += ["", "| draws | design | settled | diverged | mean IAE | median IAE | "
                   "median TV(u) |", "|---|---|---|---|---|---|---|"]
     val = res.validation
@@ -81,6 +92,56 @@ def tune_markdown(res, tuned_file=None) -> str:
     lines += ["", f"IAE in output × {res.time_unit}; TV(u) (total variation of the command) in "
                   "input units; settled: in the 2 % band for the last 10 % of the horizon, "
                   "states finite and inside their region (docs/model-format.md §8).", ""]
+    return "\n".join(lines)
+
+
+def _noise_lines(res) -> list:
+    """The command-noise comparison (and its warning), or nothing without sensor_noise."""
+    cn = res.command_noise
+    if not cn:
+        return []
+    b, a = cn["untuned"], cn["tuned"]
+
+    def state(o):
+        return "above" if o["chatters"] else "below"
+    line = (f"Command noise from the declared `sensor_noise` (the synthesis's linear estimate "
+            f"σ_u at the operating point): {b['sigma_u']:.3g} → {a['sigma_u']:.3g}, "
+            f"{100 * b['share']:.3g} → {100 * a['share']:.3g} % of the half input range "
+            f"(untuned {state(b)}, tuned {state(a)} the synthesis's chatter threshold); the "
+            "objective does not weigh it.")
+    return [line] + ([f"**Warning:** {cn['warning']}."] if cn.get("warning") else [])
+
+
+def tune_text(res, files=()) -> str:
+    """The summary ``smcgen tune`` prints without ``--json``: the tuned settings, before and
+    after on the tuning and the check draws, the command noise, and the files written."""
+    from smcgen.sim.mc_report import percent
+    lines = [f"{res.model}, scenario {res.scenario}: {len(res.history)} candidates "
+             f"({res.scheme}); " + ("tuned:" if res.overrides else
+                                    "no feasible candidate beat the untuned design")]
+    for t in res.tunables:
+        lines.append(f"  {t['path']}: {t['untuned']} -> {t['tuned']} (x{t['factor']:.3g})")
+        if t.get("note"):
+            lines.append(f"    ({t['note']})")
+    nan = float("nan")
+    for where, b, a in (("tuning draws", res.before, res.after),
+                        ("out of sample", res.check_before, res.check_after)):
+        lines.append(f"{where} (seed {b['seed']}): median IAE "
+                     f"{b['median_iae'] or nan:.4g} -> {a['median_iae'] or nan:.4g}, "
+                     f"settled {percent(b['settled_fraction'])} -> "
+                     f"{percent(a['settled_fraction'])} %, median TV(u) "
+                     f"{b['tv_u_median'] or nan:.4g} -> {a['tv_u_median'] or nan:.4g}")
+    cn = res.command_noise
+    if cn:
+        b, a = cn["untuned"], cn["tuned"]
+        lines.append(f"command noise (sensor_noise, linear estimate): sigma_u "
+                     f"{b['sigma_u']:.3g} -> {a['sigma_u']:.3g}, {100 * b['share']:.3g} -> "
+                     f"{100 * a['share']:.3g} % of the half input range"
+                     + (" (both above the chatter threshold)" if a["chatters"] and b["chatters"]
+                        else ""))
+        if cn.get("warning"):
+            lines.append(f"warning: {cn['warning']}")
+    lines += [f"wrote {f}" for f in files]
     return "\n".join(lines)
 
 
