@@ -242,7 +242,6 @@ def _tune(args) -> int:
 
     from smcgen.pipeline import load_model
     from smcgen.scenario.tune import TuneSpec, tune, tune_json, write_tune_report
-    from smcgen.sim.mc_report import percent
     if args.scheduler is not None and not args.scheduler.strip():
         raise _UsageError("--scheduler needs an address (host:port)")
     model = load_model(args.model)
@@ -275,20 +274,8 @@ def _tune(args) -> int:
     if args.json:
         sys.stdout.write(json.dumps(tune_json(res, tuned), indent=2, allow_nan=False) + "\n")
         return 0
-    print(f"{model.name}, scenario {res.scenario}: {len(res.history)} candidates "
-          f"({res.scheme}); " + ("tuned:" if res.overrides else
-                                 "no feasible candidate beat the untuned design"))
-    for t in res.tunables:
-        print(f"  {t['path']}: {t['untuned']} -> {t['tuned']} (x{t['factor']:.3g})")
-    for where, b, a in (("tuning draws", res.before, res.after),
-                        ("out of sample", res.check_before, res.check_after)):
-        print(f"{where} (seed {b['seed']}): median IAE "
-              f"{b['median_iae'] or float('nan'):.4g} -> {a['median_iae'] or float('nan'):.4g}, "
-              f"settled {percent(b['settled_fraction'])} -> {percent(a['settled_fraction'])} %, "
-              f"median TV(u) {b['tv_u_median'] or float('nan'):.4g} -> "
-              f"{a['tv_u_median'] or float('nan'):.4g}")
-    for f in files:
-        print(f"wrote {f}")
+    from smcgen.sim.tune_report import tune_text
+    print(tune_text(res, files))
     return 0
 
 
