@@ -26,6 +26,7 @@ from smcgen.pipeline import analysis_json, analyze, synthesize
 from smcgen.scenario.document import Document, Math
 from smcgen.scenario.run import run_scenario
 from smcgen.sim.report import METRIC_KEYS, figure_files, figure_pngs
+from smcgen.sim.units import setting_units
 
 __all__ = ["derivation_report", "write_derivation_report", "flatten", "SECTIONS"]
 
@@ -56,7 +57,8 @@ _SETTING_LABELS = {
     "nmp.epsilon": "auxiliary-output weights ε",
     "nmp.desired_zeros": "assigned zeros of h_e",
     "nmp.outer_gain": "outer integral gain k_I",
-    "alpha": "α", "delta": "δ",
+    "alpha": "reaching gain α (2.15), (2.27)",
+    "delta": "relative model errors Δ (2.19), (2.31)",
 }
 
 
@@ -89,17 +91,22 @@ def _numeric(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def _kv(doc: Document, flat: dict, prefixes, labels=None, prefix_key: str = "") -> None:
-    """A table of the numbers of ``flat`` whose path starts with one of ``prefixes``."""
+def _kv(doc: Document, flat: dict, prefixes, labels=None, prefix_key: str = "",
+        units=None) -> None:
+    """A table of the numbers of ``flat`` whose path starts with one of ``prefixes``;
+    with ``units`` ({path: unit}) a fourth column gives each number's unit (blank where
+    none can be stated)."""
     labels = labels or {}
     rows, keys = [], []
     for k, v in flat.items():
         if any(k == p or k.startswith(p + ".") for p in prefixes) and _numeric(v):
             key = f"{prefix_key}{k}"
-            rows.append([labels.get(k, k.replace(".", " ").replace("_", " ")), key, v])
+            rows.append([labels.get(k, k.replace(".", " ").replace("_", " ")), key, v]
+                        + ([units.get(k, "")] if units is not None else []))
             keys.append(key)
     if rows:
-        doc.table(["quantity", "JSON path", "value"], rows, keys)
+        doc.table(["quantity", "JSON path", "value"] + (["unit"] if units is not None else []),
+                  rows, keys)
 
 
 def _indexed(base_ml: str, base_tex: str, name: str) -> tuple:
@@ -340,6 +347,14 @@ def _bounds_text(model, an, settings) -> list:
     return out
 
 
+def _setting_units(model, settings) -> dict:
+    """{settings path: unit} from the model's ``time_unit`` and ``units`` (output, input)."""
+    ss = model.state_space
+    output, inp = (str(ss.h), ss.input) if ss is not None else ("y", "u")
+    return setting_units(settings, time_unit=model.time_unit,
+                         output_unit=model.units.get(output), input_unit=model.units.get(inp))
+
+
 def _law_section(doc, model, an, law, settings):
     doc.heading("Synthesized law", "law")
     doc.para(f"Scheme {law.scheme}; every value below is the resolved setting of the law "
@@ -348,7 +363,7 @@ def _law_section(doc, model, an, law, settings):
                     if k not in ("scheme", "title", "time_unit", "derived", "nmp",
                                  "assumption_warnings", "seom")})
     _kv(doc, flat, list(dict.fromkeys(k.split(".")[0] for k in flat)), _SETTING_LABELS,
-        prefix_key="controller.settings.")
+        prefix_key="controller.settings.", units=_setting_units(model, settings))
     doc.items(_bounds_text(model, an, settings))
     derived = settings.get("derived") or {}
     if derived:

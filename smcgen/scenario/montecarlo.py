@@ -128,6 +128,15 @@ class MonteCarloResult:
     # how the run was executed: {"workers": K or None, "scheduler": address or None,
     # "chunks": count}; not in ``summary``, which is the same however it ran
     execution: dict = field(default_factory=dict)
+    # the output's name and its declared unit (``units:``; None if undeclared), for the
+    # report's axis labels
+    output: str = "y"
+    output_unit: str | None = None
+
+
+def _output_name(model) -> str:
+    """The output as the report names it: h(x) of a state-space model, else ``y``."""
+    return str(model.state_space.h) if model.state_space is not None else "y"
 
 
 def default_scenario(model) -> str:
@@ -785,7 +794,8 @@ def _run(model, name, spec, out_dir, progress, k_workers, client, scheduler):
         baselines=base,
         box=tuple((float(lo), float(hi)) for lo, hi in zip(plan.lows, plan.highs)),
         execution={"workers": k_workers or None, "scheduler": scheduler,
-                   "chunks": len(parts)})
+                   "chunks": len(parts)},
+        output=_output_name(model), output_unit=model.units.get(_output_name(model)))
     return replace(result, summary=summarize(result))
 
 

@@ -20,8 +20,9 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from smcgen.files import Staged, figure_png, literal
+from smcgen.sim.units import OUTPUT_FALLBACK, product
 
-__all__ = ["write_montecarlo_report", "montecarlo_markdown", "percent"]
+__all__ = ["write_montecarlo_report", "montecarlo_markdown", "montecarlo_figure", "percent"]
 
 
 def percent(v: float) -> str:
@@ -108,8 +109,27 @@ def _csv(res) -> str:
     return buf.getvalue()
 
 
+def _output_label(res) -> str:
+    """The envelope's y label: the output's deviation in its declared unit."""
+    name, unit = res.output, res.output_unit or OUTPUT_FALLBACK
+    what = ("output y (deviation from the operating point)" if name == "y"
+            else f"{name} − {name}_op")
+    return f"{what} [{unit}]"
+
+
+def _iae_label(res) -> str:
+    """The IAE's unit: output × time."""
+    return f"IAE [{product(res.output_unit or OUTPUT_FALLBACK, res.time_unit)}]"
+
+
 def _figure(res) -> bytes:
-    """The three panels as PNG bytes; user text (title, scenario, names, units) literal."""
+    """The three panels as PNG bytes."""
+    return figure_png(montecarlo_figure(res))
+
+
+def montecarlo_figure(res) -> Figure:
+    """The three panels as a :class:`~matplotlib.figure.Figure` (not registered with pyplot);
+    user text (title, scenario, names, units) literal."""
     t, y = res.t, res.y.astype(float)
     fig = Figure(figsize=(15, 4.4))
     axes = fig.subplots(1, 3)
@@ -129,7 +149,7 @@ def _figure(res) -> bytes:
     if np.any(res.r):
         ax.plot(t, res.r[:, 0], color="grey", lw=0.8, ls=":", label="setpoint")
     ax.set_xlabel(literal(f"time [{res.time_unit}]"))
-    ax.set_ylabel("output y (deviation from the operating point)")
+    ax.set_ylabel(literal(_output_label(res)))
     ax.set_title("output envelope")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
@@ -148,7 +168,7 @@ def _figure(res) -> bytes:
                     label=literal(label))
         if res.baselines:
             ax.legend(fontsize=7)
-    ax.set_xlabel(literal(f"IAE [output × {res.time_unit}]"))
+    ax.set_xlabel(literal(_iae_label(res)))
     ax.set_ylabel("samples")
     ax.set_title("IAE distribution")
     ax.grid(alpha=0.3)
@@ -164,7 +184,7 @@ def _figure(res) -> bytes:
                marker="x", label="not settled")
     ax.axvline(res.nominal_draw[j], color="k", ls="--", lw=0.8, label="scenario value")
     ax.set_xlabel(literal(f"{name} (drawn)"))
-    ax.set_ylabel(literal(f"IAE [output × {res.time_unit}]"))
+    ax.set_ylabel(literal(_iae_label(res)))
     rho = corr.get(name)
     ax.set_title(literal(f"IAE vs {name}"
                          + (f" (Spearman ρ = {rho:.2f})" if rho is not None else "")))
@@ -176,7 +196,7 @@ def _figure(res) -> bytes:
                                        110)),
                  fontsize=11)
     fig.tight_layout()
-    return figure_png(fig)
+    return fig
 
 
 def write_montecarlo_report(res, out_dir) -> list:

@@ -17,6 +17,7 @@ from pathlib import Path
 from smcgen.files import Staged, unique_filenames
 from smcgen.schemes import Status
 from smcgen.sim.plots import scenario_png
+from smcgen.sim.units import delta_unit, gain_unit
 
 __all__ = ["report_json", "metrics_markdown", "figure_files", "figure_pngs", "write_report",
            "METRIC_KEYS", "PROCESS_KEYS"]
@@ -140,11 +141,29 @@ def figure_files(results: dict, scenarios) -> dict:
     return {files[k]: names for k, names in groups.items()}
 
 
+def _shared_settings(results: dict, names) -> dict | None:
+    """The settings of the figure's scenarios if they share their scheme and surface (the
+    δ̂ and k̂ axes then have one unit), else None."""
+    first = results[names[0]][2]
+    key = (first.get("scheme"), str((first.get("sliding") or {}).get("c")))
+    for n in names[1:]:
+        s = results[n][2]
+        if (s.get("scheme"), str((s.get("sliding") or {}).get("c"))) != key:
+            return None
+    return first
+
+
 def figure_pngs(results: dict, scenarios, *, title: str, time_unit: str, output: str,
                 input_name: str, input_op: float, states=None, units=None) -> dict:
     """``{file name: PNG bytes}`` of :func:`figure_files`: each figure's scenarios (and
     their baselines) in the same axes, the thesis figure in the title; ``units`` maps a
-    state or input name to its unit for the axis labels."""
+    state or input name to its unit for the axis labels.
+
+    In a figure with baselines our controller is labelled by its scheme (``adaptive_smc``,
+    with the scenario's title when several scenarios share the figure), beside the
+    baselines' names; without baselines, by the scenario's title.
+    """
+    units = units or {}
     pngs: dict = {}
     for fname, names in figure_files(results, scenarios).items():
         fig = scenarios[names[0]].get("figure")
@@ -152,19 +171,29 @@ def figure_pngs(results: dict, scenarios, *, title: str, time_unit: str, output:
         # several scenarios share the axes and are told apart by the legend
         what = scenarios[names[0]].get("title", names[0]) if len(names) == 1 else ""
         full = textwrap.fill(f"{title}{': ' + what if what else ''}{label}", 90)
+        compared = any(results[n][2].get("baselines") for n in names)
         runs = {}
         for n in names:
             entry = scenarios[n].get("title", n)
+            scheme = results[n][2].get("scheme")
+            if compared and scheme:
+                entry = f"{scheme} (smcgen)" if len(names) == 1 else f"{scheme}: {entry}"
             # two scenarios of one figure with the same title both stay in the legend
             runs[entry if entry not in runs else f"{entry} ({n})"] = results[n][0]
         # a baseline is drawn once per figure (its first scenario): the scenarios of one
         # thesis figure share the plant, and the baselines do not depend on our settings
+        base: list = []
         for n in names:
             for bname, (bres, _) in (results[n][2].get("baselines") or {}).items():
-                runs.setdefault(bname, bres)
-        pngs[fname] = scenario_png(runs, title=full, states=states, time_unit=time_unit,
-                                   output=output, input_name=input_name,
-                                   input_op=input_op, units=units)
+                if bname not in runs:
+                    runs[bname] = bres
+                    base.append(bname)
+        shared = _shared_settings(results, names)
+        pngs[fname] = scenario_png(
+            runs, title=full, states=states, time_unit=time_unit, output=output,
+            input_name=input_name, input_op=input_op, units=units,
+            delta_unit=delta_unit(shared, units.get(output), time_unit),
+            gain_unit=gain_unit(shared, time_unit), baselines=base)
     return pngs
 
 

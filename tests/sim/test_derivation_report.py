@@ -65,17 +65,19 @@ def _numbers(text: str) -> list:
 
 def _rows_html(text: str) -> dict:
     rows = re.findall(r'<tr data-key="([^"]+)">(.*?)</tr>', text)
-    return {html.unescape(k): html.unescape(re.findall(r"<td>(.*?)</td>", r)[-1])
+    # the value is the 3rd cell (the settings table has a 4th, the unit)
+    return {html.unescape(k): html.unescape(re.findall(r"<td>(.*?)</td>", r)[2])
             for k, r in rows}
 
 
 def _rows_md(text: str) -> dict:
-    """The key/value tables of the Markdown: ``| quantity | JSON path | value |``."""
+    """The key/value tables of the Markdown: ``| quantity | JSON path | value |`` (the
+    settings table adds ``| unit |``)."""
     out = {}
     for line in text.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split(" | ")]
-        if len(cells) == 3 and re.fullmatch(r"[A-Za-z_][\w.]*", cells[1]) \
-                and cells[1] != "JSON path":
+        if (len(cells) == 3 or len(cells) == 4 and cells[1].startswith("controller.")) \
+                and re.fullmatch(r"[A-Za-z_][\w.]*", cells[1]) and cells[1] != "JSON path":
             out[cells[1]] = cells[2]
     return out
 
