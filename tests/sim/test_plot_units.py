@@ -57,7 +57,8 @@ def _figures(monkeypatch, results, scenarios, units, output="S", time_unit="h"):
 
 
 def _labels(fig) -> list:
-    return [ax.get_ylabel() for ax in fig.axes]
+    """The y labels, one line each (a long unit is put on a second line)."""
+    return [ax.get_ylabel().replace("\n", " ") for ax in fig.axes]
 
 
 def _legend(ax) -> list:
