@@ -141,16 +141,9 @@ def figure_files(results: dict, scenarios) -> dict:
     return {files[k]: names for k, names in groups.items()}
 
 
-def _shared_settings(results: dict, names) -> dict | None:
-    """The settings of the figure's scenarios if they share their scheme and surface (the
-    δ̂ and k̂ axes then have one unit), else None."""
-    first = results[names[0]][2]
-    key = (first.get("scheme"), str((first.get("sliding") or {}).get("c")))
-    for n in names[1:]:
-        s = results[n][2]
-        if (s.get("scheme"), str((s.get("sliding") or {}).get("c"))) != key:
-            return None
-    return first
+def _shared_unit(units: list):
+    """The unit of an axis several scenarios share: theirs if they agree, else None."""
+    return units[0] if units and len(set(units)) == 1 else None
 
 
 def figure_pngs(results: dict, scenarios, *, title: str, time_unit: str, output: str,
@@ -188,12 +181,15 @@ def figure_pngs(results: dict, scenarios, *, title: str, time_unit: str, output:
                 if bname not in runs:
                     runs[bname] = bres
                     base.append(bname)
-        shared = _shared_settings(results, names)
+        settings = [results[n][2] for n in names]
         pngs[fname] = scenario_png(
             runs, title=full, states=states, time_unit=time_unit, output=output,
             input_name=input_name, input_op=input_op, units=units,
-            delta_unit=delta_unit(shared, units.get(output), time_unit),
-            gain_unit=gain_unit(shared, time_unit), baselines=base)
+            delta_unit=_shared_unit([delta_unit(s, units.get(output), time_unit)
+                                     for s in settings]),
+            # the k̂ axis shows the scenarios that adapt a gain (the others draw no k̂)
+            gain_unit=_shared_unit([g for s in settings if (g := gain_unit(s, time_unit))]),
+            baselines=base)
     return pngs
 
 
