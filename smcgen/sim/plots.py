@@ -99,7 +99,11 @@ def _draw(axes, runs, adaptive, observed, *, time_unit, output, input_name, inpu
             err = np.asarray(res.x) - np.asarray(res.x_hat)
             for i, name in enumerate(states or [f"x{j + 1}" for j in range(err.shape[1])]):
                 ax.plot(res.t, err[:, i], label=_key(f"{name}, {label}"))
-        ax.set_ylabel("observer error x − x̂ (state units)")
+        names = list(states or [])
+        declared = {units.get(n) for n in names}
+        # one unit when every state declares the same; else each its own
+        _ylabel(ax, "observer error x − x̂", declared.pop() if len(declared) == 1 and
+                None not in declared else "each state's unit")
         ax.legend(loc="best", fontsize=7)
     first = next(iter(runs.values()))
     r = np.asarray(first.r)

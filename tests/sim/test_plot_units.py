@@ -205,3 +205,14 @@ def test_derivation_settings_table_has_a_unit_column(fmt):
         assert '<tr data-key="controller.settings.sample_time">' in text
         row = text.split('<tr data-key="controller.settings.sample_time">')[1].split("</tr>")[0]
         assert row.endswith("<td>min</td>")
+
+
+def test_observer_error_axis_has_the_states_common_unit(monkeypatch):
+    from dataclasses import replace
+    res = _result(k_hat=0.9)
+    res = replace(res, x_hat=res.x * 0.9)
+    results = {"nominal": (res, metrics(res), _settings())}
+    (fig,) = _figures(monkeypatch, results, {"nominal": {}}, {"X": "g/L", "S": "g/L"})
+    assert _labels(fig)[-1] == "observer error x − x̂ [g/L]"
+    (fig,) = _figures(monkeypatch, results, {"nominal": {}}, {"X": "g/L"})
+    assert _labels(fig)[-1] == "observer error x − x̂ [each state's unit]"
