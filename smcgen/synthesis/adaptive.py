@@ -321,6 +321,7 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
     at_start = {E: sp.S.One}
     certified: dict = {}     # bounds: certified: sampled value, gap, boxes of each bound
     b_min = bounds.get("b_min", "auto")
+    b_given = b_min not in (None, "auto", "certified")     # a number in the section
     if b_min == "certified" and model.uncertain and b_min_auto is not None \
             and b_min_auto.certified is None and not b_min_auto.sign_change:
         b_min_auto = compute_b_min(a.xreplace(at_start), sp.sympify(da).xreplace(at_start), x,
@@ -361,7 +362,7 @@ def assemble(an: Analysis, settings: AdaptiveSettings, scheme: SchemeName, sf: S
         raise SynthesisError(f"b_min = {b_min:.4g} <= 0: sup|Δa/a| >= 1, the uncertainty of "
                              "the input gain (`uncertain` ranges in the model) is too large "
                              "for the sliding law (3.17); narrow the ranges or `region`",
-                             key="uncertain")
+                             key=None if b_given else "uncertain")
     if b_min_auto is not None and b_min > b_min_auto.value + 1e-12:
         notes.append(f"b̂_min = {b_min:g} is larger than the computed 1 - sup|Δa/a| = "
                      f"{b_min_auto.value:.4g} over the {b_min_auto.over}")
