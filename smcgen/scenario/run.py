@@ -371,16 +371,35 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
         # the output-feedback baselines read the output, whatever the controller measures;
         # PIDSMC reads the controller's measured states
         bplant, bmeas = plant, meas
-        if bname != "pidsmc" and measured != ["y"] and model.state_space is not None:
+        own_plant = bname != "pidsmc" and measured != ["y"] and model.state_space is not None
+        if own_plant:
             bplant = plant_for_scenario(model, sc, ["y"])
             bmeas = measurement_for(model, sc.get("measurement"), ["y"])
         with scenario_errors(model, name, sc, f"compare[{i}]"):
             made = make_baselines(bname, model, ts, tuple(settings["input_limits"]),
                                   bplant.output_op, bplant.input_op)
+        # with the controller's compiled runner, each baseline in one of its own (plant and
+        # baseline in one C call, equal to the Python loop to rounding: decision 88); the
+        # Python loop for a baseline without C, or one that needs its own output plant
+        compiled_bl = {}
+        if runner is not None and not own_plant:
+            from smcgen.sim.compiled_baselines import compile_baselines
+            compiled_bl = compile_baselines(made, synthesize(model, overrides),
+                                            plant_model(model),
+                                            ctrl.directory / "baselines").runners
         for label, base in made.items():
-            bres = run_closed_loop(bplant, base, ts, horizon, measurement=bmeas,
-                                   fastest_rate=rate, u_limits=tuple(settings["input_limits"]),
+            brunner = compiled_bl.get(label)
+            if brunner is not None:
+                bres = brunner.run(x0=plant.x0, p=p, shift=shift, ts=ts, horizon=horizon,
+                                   delay=plant.delay, disturbances=plant.disturbances,
+                                   measurement=meas, fastest_rate=rate,
+                                   u_limits=tuple(settings["input_limits"]),
                                    setpoint=float(value), setpoint_at=float(at))
+            else:
+                bres = run_closed_loop(bplant, base, ts, horizon, measurement=bmeas,
+                                       fastest_rate=rate,
+                                       u_limits=tuple(settings["input_limits"]),
+                                       setpoint=float(value), setpoint_at=float(at))
             bmet = _judged(bres, metrics(bres), process, model, name, label, warnings)
             baselines[label] = (bres, _finite_metrics(bmet, name, label, warnings))
     settings["baselines"] = baselines
