@@ -500,13 +500,35 @@ def _simulate(args) -> int:
     return 0
 
 
+#: set by the SIGINT handler :func:`main` installs: a Ctrl-C that lands in a C extension's
+#: module initialisation comes back as ``ImportError: initialization failed``, not as
+#: KeyboardInterrupt, and is still an interruption
+_INTERRUPTED: list = []
+
+
+def _on_sigint(signum, frame):
+    _INTERRUPTED.append(signum)
+    raise KeyboardInterrupt
+
+
 def main(argv=None) -> int:
     """Entry point of the ``smcgen`` console script."""
+    import signal
     debug = "--debug" in (sys.argv[1:] if argv is None else argv)
+    _INTERRUPTED.clear()
+    previous = None
+    try:
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            previous = signal.signal(signal.SIGINT, _on_sigint)
+    except ValueError:                  # not the main thread: leave the handler alone
+        previous = None
     try:
         args = _parser().parse_args(argv)
         debug = args.debug
-        return _run(args)
+        code = _run(args)
+        if _INTERRUPTED and code != 130:
+            raise KeyboardInterrupt
+        return code
     except KeyboardInterrupt:
         # Ctrl-C: every file smcgen writes is renamed into place whole (smcgen.files),
         # so stopping here leaves the previous report or none, and no temporary files
@@ -514,6 +536,9 @@ def main(argv=None) -> int:
             traceback.print_exc()
         print("smcgen: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
 
 
 def _run(args) -> int:
@@ -531,6 +556,8 @@ def _run(args) -> int:
         os.dup2(devnull, sys.stdout.fileno())
         return 1
     except (ModelError, AnalysisError, SynthesisError, _UsageError, ClusterError) as exc:
+        if _INTERRUPTED:
+            raise KeyboardInterrupt from exc    # a Ctrl-C turned into another error
         # the model file is invalid, asks for something the method cannot do, or the
         # cluster named on the command line is not there
         if args.debug:
@@ -538,11 +565,15 @@ def _run(args) -> int:
         print(f"smcgen: error: {exc}", file=sys.stderr)
         return 2
     except SmcgenError as exc:
+        if _INTERRUPTED:
+            raise KeyboardInterrupt from exc    # a Ctrl-C turned into another error
         if args.debug:
             traceback.print_exc()
         print(f"smcgen: error: {exc}", file=sys.stderr)
         return 1
     except OSError as exc:
+        if _INTERRUPTED:
+            raise KeyboardInterrupt from exc    # a Ctrl-C turned into another error
         # the file system refused (permissions, a full disk, a file where a folder goes)
         if args.debug:
             traceback.print_exc()
@@ -551,6 +582,8 @@ def _run(args) -> int:
               file=sys.stderr)
         return 1
     except Exception as exc:  # noqa: BLE001 - the CLI reports every failure in one line
+        if _INTERRUPTED:
+            raise KeyboardInterrupt from exc    # a Ctrl-C turned into another error
         if args.debug:
             traceback.print_exc()
         print(f"smcgen: internal error: {type(exc).__name__}: {exc} (run with --debug and "
