@@ -54,10 +54,12 @@ class GraphExpr:
     """
 
     def __init__(self, label: str, sx_expr, graph: LieGraph,
-                 make_sympy: Callable[[], sp.Expr]) -> None:
+                 make_sympy: Callable[[], sp.Expr], parent=None, field: str = "") -> None:
         self.label = label
         self.sx = sx_expr
         self.graph = graph
+        self.parent = parent             # φ as SX, when this is L_field φ (the zero test's)
+        self.field = field
         self._make_sympy = make_sympy
         self._sympy: sp.Expr | None = None
         self.largest_seen = 0.0          # largest |value| at the identity test's points

@@ -81,11 +81,12 @@ def chain_lie(phi, field: Sequence[sp.Expr], name: str, x: Sequence[sp.Symbol], 
     """
     if isinstance(phi, GraphExpr):
         return GraphExpr(what, phi.graph.lie(phi.sx, name), phi.graph,
-                         lambda: _lie(sp.sympify(phi), field, x, what, diff))
+                         lambda: _lie(sp.sympify(phi), field, x, what, diff), phi.sx, name)
     if (grow and graph is not None and expression_size(phi).nodes > budgets.SYMPY_CHAIN_NODES
             and graph.available()):
-        return GraphExpr(what, graph.lie(graph.from_sympy(phi), name), graph,
-                         lambda: _lie(phi, field, x, what, diff))
+        phi_sx = graph.from_sympy(phi)
+        return GraphExpr(what, graph.lie(phi_sx, name), graph,
+                         lambda: _lie(phi, field, x, what, diff), phi_sx, name)
     return _lie(phi, field, x, what, diff)
 
 
@@ -98,14 +99,12 @@ def _scale(expr, at_op) -> float:
     return max(abs(to_float(t.xreplace(at_op))) for t in terms)
 
 
-def _is_zero(expr, boxes, what: str, phi=None, field: str = "") -> bool:
-    """Whether ``expr`` (L_field φ) vanishes identically: SymPy's test (:func:`vanishes`)
-    for a SymPy expression; for a GraphExpr the graph's, and SymPy's when the graph cannot
-    decide."""
+def _is_zero(expr, boxes, what: str) -> bool:
+    """Whether ``expr`` vanishes identically: SymPy's test (:func:`vanishes`) for a SymPy
+    expression; for a GraphExpr (L_field φ, which knows its φ and field) the graph's, and
+    SymPy's when the graph cannot decide."""
     if isinstance(expr, GraphExpr):
-        zero, expr.largest_seen = expr.graph.vanishes(
-            expr.sx, phi.sx if isinstance(phi, GraphExpr) else expr.graph.from_sympy(phi),
-            field, boxes)
+        zero, expr.largest_seen = expr.graph.vanishes(expr.sx, expr.parent, expr.field, boxes)
         if zero is not None:
             return zero
         try:
@@ -166,7 +165,7 @@ def relative_degree(h, f, g, x, boxes, at_op: dict,
     for m in range(1, n + 1):
         what = f"L_g L_f^{m - 1} h"
         lg = chain_lie(lf[-1], g, "g", x, what, d, graph, grow=True)
-        if not _is_zero(lg, boxes, what, lf[-1], "g"):
+        if not _is_zero(lg, boxes, what):
             value, scale = _value_at_op(lg, at_op, d)
             lf.append(chain_lie(lf[-1], f, "f", x, f"L_f^{m} h", d, graph, grow=True))
             return RelativeDegree(m, tuple(lf), lg, value, abs(value) < 1e-12 * scale, d)
@@ -195,6 +194,6 @@ def first_nonvanishing(lf: Sequence[sp.Expr], field: Sequence[sp.Expr], x, boxes
                                    grow=True))
         what = f"L_{name} L_f^{m - 1} h"
         if not _is_zero(chain_lie(chain[m - 1], field, name, x, what, d, graph, grow=True),
-                        boxes, what, chain[m - 1], name):
+                        boxes, what):
             return m
     return None
