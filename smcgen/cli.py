@@ -545,10 +545,15 @@ def _run(args) -> int:
     """Run the command; map its failures to one line on stderr and an exit status."""
     from smcgen.scenario.parallel import ClusterError
     try:
-        return {"analyze": _analyze, "compile": _compile, "fmu": _fmu, "simulate": _simulate,
-                "regenerate": _regenerate, "identify": _identify,
-                "montecarlo": _montecarlo, "tune": _tune,
-                "report": _report}[args.command](args)
+        try:
+            return {"analyze": _analyze, "compile": _compile, "fmu": _fmu,
+                    "simulate": _simulate, "regenerate": _regenerate, "identify": _identify,
+                    "montecarlo": _montecarlo, "tune": _tune,
+                    "report": _report}[args.command](args)
+        except Exception as exc:
+            if _INTERRUPTED:
+                raise KeyboardInterrupt from exc    # a Ctrl-C turned into another error
+            raise
     except BrokenPipeError:
         # the reader of stdout went away (`smcgen ... | head`): stop quietly, as Unix tools do
         import os
@@ -565,15 +570,11 @@ def _run(args) -> int:
         print(f"smcgen: error: {exc}", file=sys.stderr)
         return 2
     except SmcgenError as exc:
-        if _INTERRUPTED:
-            raise KeyboardInterrupt from exc    # a Ctrl-C turned into another error
         if args.debug:
             traceback.print_exc()
         print(f"smcgen: error: {exc}", file=sys.stderr)
         return 1
     except OSError as exc:
-        if _INTERRUPTED:
-            raise KeyboardInterrupt from exc    # a Ctrl-C turned into another error
         # the file system refused (permissions, a full disk, a file where a folder goes)
         if args.debug:
             traceback.print_exc()
@@ -582,8 +583,6 @@ def _run(args) -> int:
               file=sys.stderr)
         return 1
     except Exception as exc:  # noqa: BLE001 - the CLI reports every failure in one line
-        if _INTERRUPTED:
-            raise KeyboardInterrupt from exc    # a Ctrl-C turned into another error
         if args.debug:
             traceback.print_exc()
         print(f"smcgen: internal error: {type(exc).__name__}: {exc} (run with --debug and "
