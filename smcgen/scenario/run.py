@@ -366,6 +366,7 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
     if slow:
         warnings.append(f"scenario {name}: the closed loop: {slow}")
     baselines = {}
+    bl_law = None                  # the law the baselines' runners measure and set up like
     for i, bname in enumerate(sc.get("compare") or []):
         from smcgen.synthesis.baselines import make_baselines
         # the output-feedback baselines read the output, whatever the controller measures;
@@ -384,8 +385,8 @@ def run_scenario(model, name: str, out_dir, controller: str = "runner"):
         compiled_bl = {}
         if runner is not None and not own_plant:
             from smcgen.sim.compiled_baselines import compile_baselines
-            compiled_bl = compile_baselines(made, synthesize(model, overrides),
-                                            plant_model(model),
+            bl_law = bl_law or synthesize(model, overrides)     # once per scenario
+            compiled_bl = compile_baselines(made, bl_law, plant_model(model),
                                             ctrl.directory / "baselines").runners
         for label, base in made.items():
             brunner = compiled_bl.get(label)
