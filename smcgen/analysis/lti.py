@@ -73,26 +73,22 @@ def affine_model(f: Sequence, g: Sequence, h, x: Sequence[sp.Symbol],
             if v is None:
                 return None
             A[i, j] = v
-    B = np.zeros(n)
-    for i, gi in enumerate(g):
-        v = _number(gi)
-        if v is None:
-            return None
-        B[i] = v
-    C = np.zeros(n)
-    for j, xj in enumerate(x):
-        v = _number(d.diff(h, xj))
-        if v is None:
-            return None
-        C[j] = v
+    B = _numbers(g)
+    C = None if B is None else _numbers(d.diff(h, xj) for xj in x)
     at0 = {xi: sp.Integer(0) for xi in x}
-    r = np.zeros(n)
-    for i, fi in enumerate(f):
-        v = _number(d.at(fi, at0))
+    r = None if C is None else _numbers(d.at(fi, at0) for fi in f)
+    return None if r is None else AffineModel(A, B, C, r)
+
+
+def _numbers(exprs) -> np.ndarray | None:
+    """The constant expressions as a vector of doubles, or None if one is not a number."""
+    out = []
+    for e in exprs:
+        v = _number(e)
         if v is None:
             return None
-        r[i] = v
-    return AffineModel(A, B, C, r)
+        out.append(v)
+    return np.array(out, dtype=float)
 
 
 def markov_relative_degree(A, B, C, tol: float = 1e-12) -> int | None:
