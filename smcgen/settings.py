@@ -18,7 +18,8 @@ from typing import Any, cast
 from smcgen.errors import SynthesisError
 from smcgen.ir import freeze, thaw
 
-__all__ = ["merge_settings", "controller_section", "Settings", "setting", "AUTO",
+__all__ = ["merge_settings", "controller_section", "surface_polynomial", "Settings",
+           "setting", "AUTO",
            "NULL_IS_DEFAULT", "GainSettings", "SeomOptions", "AdaptiveSettings",
            "SeomSettings", "NfcNetwork", "EstimatorSettings", "NfcSettings", "LinearSettings",
            "DecentralizedSettings", "NmpOptions", "NmpSettings"]
@@ -507,3 +508,26 @@ class DecentralizedSettings(Settings):
         doc="input (1-based) of each output, or auto (RGA)")
     decoupler: str = setting("inverted", schema={"enum": ["inverted", "forward", "none"]},
                              doc="static decoupler form (2.39)")
+
+
+def surface_polynomial(resolved: Mapping) -> tuple[list, bool] | None:
+    """The sliding surface of resolved settings as a polynomial: ``(c_0, c_1, …, c_ρ)`` with
+    integral action (``integral.c0`` > 0), ``(c_1, …)`` without, and whether c_0 is in it;
+    None without a numeric ``sliding.c``.
+
+    >>> surface_polynomial({"sliding": {"c": [0.5, 1.0]}, "integral": {"c0": 0.1}})
+    ([0.1, 0.5, 1.0], True)
+    >>> surface_polynomial({"sliding": None}) is None
+    True
+    """
+    sliding = resolved.get("sliding")
+    c = sliding.get("c") if isinstance(sliding, Mapping) else None
+    if not isinstance(c, (list, tuple)) or not c or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in c):
+        return None
+    integral = resolved.get("integral")
+    c0 = integral.get("c0") if isinstance(integral, Mapping) else None
+    cs = [float(v) for v in c]
+    if isinstance(c0, (int, float)) and not isinstance(c0, bool) and c0 > 0:
+        return [float(c0)] + cs, True
+    return cs, False

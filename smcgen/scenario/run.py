@@ -83,22 +83,19 @@ def designed_rate(settings: Mapping) -> tuple[float, str] | None:
     (4.0, 'the surface root')
     """
     import numpy as np
-    c = (settings.get("sliding") or {}).get("c") if isinstance(settings.get("sliding"),
-                                                               Mapping) else None
-    if not c:
+
+    from smcgen.settings import surface_polynomial
+    got = surface_polynomial(settings)
+    if got is None or len(got[0]) < 2:
         return None
-    integral = settings.get("integral")
-    c0 = float(integral.get("c0", 0.0)) if isinstance(integral, Mapping) else 0.0
-    coeffs = ([c0] if c0 > 0 else []) + [float(v) for v in c]
-    if len(coeffs) < 2:
-        return None
+    coeffs, has_integral = got
     roots = np.roots(coeffs[::-1])
     if not len(roots) or np.any(roots.real >= 0):
         return None
     k = int(np.argmin(np.abs(roots.real)))
     rate = float(-roots[k].real)
-    is_int = c0 > 0 and math.isclose(rate, float(integral.get("gain", math.nan)),
-                                     rel_tol=1e-6)
+    is_int = has_integral and math.isclose(
+        rate, float(settings["integral"].get("gain", math.nan)), rel_tol=1e-6)
     return rate, "the integral rate λ_I" if is_int else "the surface root"
 
 

@@ -76,6 +76,7 @@ from smcgen.scenario.montecarlo import (
     default_scenario,
     run_montecarlo,
 )
+from smcgen.settings import surface_polynomial
 from smcgen.sim.tune_report import tune_json, write_tune_report
 
 __all__ = ["TuneSpec", "TuneResult", "tune", "evaluate", "active_tunables",
@@ -198,13 +199,11 @@ class _Roots(NamedTuple):
 
 def _surface(resolved: dict, c0_written: bool = False) -> _Roots | None:
     """The resolved surface as a :class:`_Roots`, or None."""
-    c = _get(resolved, "sliding.c")
-    if not isinstance(c, list) or not _positive_numbers(c):
+    got = surface_polynomial(resolved)
+    if got is None or not _positive_numbers(got[0][got[1]:]):
         return None
-    c0 = _get(resolved, "integral.c0")
-    integral = isinstance(c0, (int, float)) and c0 > 0
-    return _Roots(([float(c0)] if integral else []) + [float(v) for v in c], integral,
-                  integral and c0_written)
+    poly, integral = got
+    return _Roots(poly, integral, integral and c0_written)
 
 
 def active_tunables(scheme, resolved: dict, section: dict, scenario_overrides: dict):
